@@ -19,5 +19,12 @@
         <Peer address="127.0.0.1"/>
       </Peers>
     </Discovery>
+    <Internal>
+      <!-- As in deploy/config/cyclonedds.xml: sample blocks are best-effort, and a larger
+           socket buffer absorbs vlp-demod's scheduling hiccups on a loaded machine
+           (tools/soak: 67 processes on 2 cores) instead of losing blocks. Capped by
+           net.core.rmem_max. -->
+      <SocketReceiveBufferSize max="4MB"/>
+    </Internal>
   </Domain>
 </CycloneDDS>

@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "command.hpp"
+#include "vlp/svc/service.hpp"
 #include "vlp/version.hpp"
 
 namespace vlp::tool {
@@ -13,6 +14,7 @@ std::vector<Command>& commands() {
 }  // namespace vlp::tool
 
 int main(int argc, char** argv) {
+  vlp::svc::bound_heap_growth();  // vlp monitor and vlp record run as long as the services
   CLI::App app{"vlp: visible light positioning with Allan-variance noise measurement"};
   // Handled as soon as it is parsed: before the check that a subcommand was given.
   app.set_version_flag("--version", std::string("vlp ") + vlp::version_string())->trigger_on_parse();

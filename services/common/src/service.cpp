@@ -1,5 +1,6 @@
 #include "vlp/svc/service.hpp"
 
+#include <malloc.h>
 #include <poll.h>
 #include <pthread.h>
 #include <signal.h>
@@ -238,7 +239,20 @@ int Service::run() {
   return 0;
 }
 
+void bound_heap_growth() {
+  // Under receiver-id churn Cyclone DDS allocates and frees every reader's instance
+  // tables and samples at thousands per second. glibc's default raises its mmap threshold
+  // each time a large mmapped block is freed, after which such blocks come from the heap
+  // and fragment it, and every thread gets an arena of its own: in-use memory stays flat
+  // while the process's footprint creeps (tools/soak: vlp-track +10 % in 3 min). A fixed
+  // threshold keeps large blocks mmapped (returned to the system when freed); two arenas
+  // are enough for a service's few busy threads.
+  ::mallopt(M_MMAP_THRESHOLD, 64 * 1024);
+  ::mallopt(M_ARENA_MAX, 2);
+}
+
 int run_main(int argc, char** argv, const std::function<int(int, char**)>& body) {
+  bound_heap_growth();
   try {
     return body(argc, argv);
   } catch (const ExitRequest& e) {

@@ -143,6 +143,10 @@ class Service {
   std::vector<std::function<void()>> ticks_;
 };
 
+// Allocator settings for a long-running process that sees id churn (service.cpp says
+// why); run_main calls it first, `vlp monitor` too.
+void bound_heap_growth();
+
 // Runs body and turns every way out into an exit code: ExitRequest its code (2 for
 // command-line errors), vlp::ConfigError 2, any other exception 1 (logged, with the
 // exception's message).
