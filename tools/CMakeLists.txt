@@ -10,6 +10,10 @@ target_compile_options(vlp_tool_io PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wc
 add_library(vlp_monitor_view INTERFACE)
 add_library(vlp::monitor_view ALIAS vlp_monitor_view)
 target_sources(vlp_monitor_view INTERFACE FILE_SET HEADERS BASE_DIRS vlp FILES vlp/monitor_view.hpp)
+# Its bounded quantiles (latency and error percentiles): tests/test_quantile_sketch.cpp.
+add_library(vlp_quantile_sketch INTERFACE)
+add_library(vlp::quantile_sketch ALIAS vlp_quantile_sketch)
+target_sources(vlp_quantile_sketch INTERFACE FILE_SET HEADERS BASE_DIRS vlp FILES vlp/quantile_sketch.hpp)
 # MCAP files (vlp record / vlp replay), no DDS.
 add_subdirectory(mcap)
 

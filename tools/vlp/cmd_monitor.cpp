@@ -36,6 +36,7 @@
 #include "monitor_view.hpp"
 #include "vlp/svc/dds.hpp"
 #include "vlp/svc/receivers.hpp"
+#include "quantile_sketch.hpp"
 
 namespace {
 
@@ -58,23 +59,6 @@ std::int64_t realtime_ns() {
 }
 
 json num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-// Sorts v; the q-quantile by linear interpolation between order statistics.
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
-double mean(const std::vector<double>& v) {
-  if (v.empty()) return std::nan("");
-  double s = 0.0;
-  for (double x : v) s += x;
-  return s / static_cast<double>(v.size());
-}
 
 // Arrivals over the scored period: n arrivals span n - 1 intervals.
 struct RateCounter {
@@ -112,7 +96,9 @@ struct Receiver {
   double last_hdop = std::nan(""), last_x = std::nan(""), last_y = std::nan("");
   double last_error = std::nan("");
   std::string last_track_status, last_fix_status;
-  std::vector<double> errors, fix_errors, latencies_ms;
+  // Errors and latencies in constant memory (the monitor runs as long as the pipeline).
+  vlp::tool::StreamStats errors, fix_errors, latencies_ms;
+  double last_latency_ms = std::nan("");
   // Arrivals within the last second, for the live rates.
   std::deque<std::int64_t> recent_fixes, recent_tracks;
   std::map<std::string, double> sigma;  // LED id -> per-sample sigma (ok estimates only)
@@ -148,10 +134,10 @@ struct Receiver {
       if (const auto xy = truth_at(p.source_ns)) {
         const double e = std::hypot(p.x - xy->first, p.y - xy->second);
         if (p.is_fix) {
-          if (p.scored) fix_errors.push_back(e);
+          if (p.scored) fix_errors.add(e);
         } else {
           last_error = e;
-          if (p.scored) errors.push_back(e);
+          if (p.scored) errors.add(e);
         }
       }
       pending.pop_front();
@@ -206,7 +192,8 @@ class Monitor {
     const bool scored = now_ns - r.first_track_arrival_ns >= warmup_ns();
     if (scored) {
       r.scored_tracks.add(now_ns);
-      r.latencies_ms.push_back(static_cast<double>(now_ns - s.source_time_ns) * 1e-6);
+      r.last_latency_ms = static_cast<double>(now_ns - s.source_time_ns) * 1e-6;
+      r.latencies_ms.add(r.last_latency_ms);
     }
     r.recent_tracks.push_back(now_ns);
     if (std::isfinite(s.x_m) && std::isfinite(s.y_m))
@@ -249,7 +236,7 @@ class Monitor {
       row.y_m = r.last_y;
       row.error_m = r.last_error;
       row.hdop = r.last_hdop;
-      row.latency_ms = r.latencies_ms.empty() ? std::nan("") : r.latencies_ms.back();
+      row.latency_ms = r.last_latency_ms;
       row.fixes_per_s = r.recent_fixes.size();
       row.tracks_per_s = r.recent_tracks.size();
       if (r.have_status) row.frames_lost = r.frames_lost;
@@ -268,12 +255,12 @@ class Monitor {
   json summary(double elapsed_s) const {
     const std::int64_t now_ns = realtime_ns();
     json per = json::object();
-    std::vector<double> errors, latencies;
+    vlp::tool::StreamStats errors, latencies;
     std::size_t fixes = 0, tracks = 0;
     std::uint64_t lost = 0;
     for (const auto& [id, r] : receivers_) {
-      errors.insert(errors.end(), r.errors.begin(), r.errors.end());
-      latencies.insert(latencies.end(), r.latencies_ms.begin(), r.latencies_ms.end());
+      errors.merge(r.errors);
+      latencies.merge(r.latencies_ms);
       fixes += r.fixes;
       tracks += r.tracks;
       lost += r.frames_lost;
@@ -284,18 +271,17 @@ class Monitor {
                  {"tracks", r.tracks},
                  {"tracks_ok", r.tracks_ok},
                  {"scored_tracks", r.scored_tracks.n},
-                 {"errors_scored", r.errors.size()},
+                 {"errors_scored", r.errors.count()},
                  {"track_rate_hz", num(r.scored_tracks.hz())},
                  {"fix_rate_hz", num(r.scored_fixes.hz())},
                  {"rss_rate_hz", num(r.rss_rate_hz)},
-                 {"mean_error_m", num(mean(r.errors))},
-                 {"p95_error_m", num(quantile(r.errors, 0.95))},
-                 {"fix_mean_error_m", num(mean(r.fix_errors))},
-                 {"fix_p95_error_m", num(quantile(r.fix_errors, 0.95))},
-                 {"max_error_m", num(r.errors.empty() ? std::nan("")
-                                                      : *std::max_element(r.errors.begin(), r.errors.end()))},
-                 {"latency_ms_p50", num(quantile(r.latencies_ms, 0.5))},
-                 {"latency_ms_p99", num(quantile(r.latencies_ms, 0.99))},
+                 {"mean_error_m", num(r.errors.mean())},
+                 {"p95_error_m", num(r.errors.quantile(0.95))},
+                 {"fix_mean_error_m", num(r.fix_errors.mean())},
+                 {"fix_p95_error_m", num(r.fix_errors.quantile(0.95))},
+                 {"max_error_m", num(r.errors.max())},
+                 {"latency_ms_p50", num(r.latencies_ms.quantile(0.5))},
+                 {"latency_ms_p99", num(r.latencies_ms.quantile(0.99))},
                  {"last_x_m", num(r.last_x)},
                  {"last_y_m", num(r.last_y)},
                  {"last_hdop", num(r.last_hdop)},
@@ -314,13 +300,12 @@ class Monitor {
             {"receivers", receivers_.size()},
             {"fixes", fixes},
             {"tracks", tracks},
-            {"errors_scored", errors.size()},
-            {"mean_error_m", num(mean(errors))},
-            {"p95_error_m", num(quantile(errors, 0.95))},
-            {"latency_ms_p50", num(quantile(latencies, 0.5))},
-            {"latency_ms_p99", num(quantile(latencies, 0.99))},
-            {"latency_ms_max",
-             num(latencies.empty() ? std::nan("") : *std::max_element(latencies.begin(), latencies.end()))},
+            {"errors_scored", errors.count()},
+            {"mean_error_m", num(errors.mean())},
+            {"p95_error_m", num(errors.quantile(0.95))},
+            {"latency_ms_p50", num(latencies.quantile(0.5))},
+            {"latency_ms_p99", num(latencies.quantile(0.99))},
+            {"latency_ms_max", num(latencies.max())},
             {"frames_lost", lost},
             {"per_receiver", per}};
   }
