@@ -2,8 +2,10 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <utility>
 
 #include "vlp/config_error.hpp"
@@ -126,22 +128,38 @@ void Ekf::initialize(const Fix& fix, double t_s) {
   initialized_ = true;
 }
 
+bool Ekf::set_estimate(const State& s, const Covariance& P) {
+  const Eigen::Index n = s_.size();
+  if (!initialized_ || s.size() != n || P.rows() != n || P.cols() != n || !s.allFinite() || !P.allFinite())
+    return false;
+  const Covariance Ps = 0.5 * (P + P.transpose());
+  if (Eigen::LLT<Eigen::MatrixXd>(Eigen::MatrixXd(Ps)).info() != Eigen::Success) return false;
+  s_ = s;
+  P_ = Ps;
+  return true;
+}
+
 bool Ekf::constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
   // argmin (s' - s)^T P^-1 (s' - s) subject to the violated walls, all at once (one wall
   // at a time would let the second push the first coordinate out again):
   // s' = s - P A^T (A P A^T)^-1 (A s - b) over the active rows A. Twice at most, since
-  // satisfying one wall can make the other coordinate cross its own.
+  // satisfying one wall can make the other coordinate cross its own; a wall once active
+  // stays so (with a strongly correlated P, projecting onto one wall at a time pushed
+  // the other coordinate out again, by 17 m once, measured).
   bool moved = false;
-  for (int pass = 0; pass < 3; ++pass) {
-    std::vector<Eigen::Index> active;
-    Eigen::Vector2d bound;
+  std::vector<Eigen::Index> active;
+  Eigen::Vector2d bound;
+  for (int pass = 0; pass < 2; ++pass) {
+    bool added = false;
     for (Eigen::Index k = 0; k < 2; ++k) {
+      if (std::find(active.begin(), active.end(), k) != active.end()) continue;
       const double b = s_[k] < lo[k] ? lo[k] : (s_[k] > hi[k] ? hi[k] : s_[k]);
       if (b == s_[k]) continue;
       bound[static_cast<Eigen::Index>(active.size())] = b;
       active.push_back(k);
+      added = true;
     }
-    if (active.empty()) break;
+    if (!added) break;
     const auto m = static_cast<Eigen::Index>(active.size());
     Eigen::MatrixXd PAt(s_.size(), m);
     Eigen::MatrixXd APAt(m, m);
@@ -262,6 +280,7 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
   std::vector<Eigen::Index> kept;
   std::vector<double> R_kept;
   int usable = 0;
+  double gated_log_density = 0.0;
   Eigen::RowVectorXd H_i(n);
   const auto gate = [&] {
     kept.clear();
@@ -269,6 +288,7 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
     step.gated.clear();
     step.gated_low.clear();
     usable = 0;
+    gated_log_density = 0.0;
     for (Eigen::Index i = 0; i < n_leds; ++i) {
       const double m_i = rss[i];
       if (!std::isfinite(m_i) || !(m_i > 0.0)) continue;
@@ -283,6 +303,7 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
       const double S_ii = (H_i * P0 * H_i.transpose())(0, 0) + R_ii +
                           (modelled ? second_order_variance(s0, P0.topLeftCorner<2, 2>(), i) : 0.0);
       if (!modelled || !(nu_i * nu_i <= gate_chi2_ * S_ii)) {  // NaN fails the gate too
+        gated_log_density += -0.5 * (nu_i * nu_i / S_ii + std::log(2.0 * std::numbers::pi * S_ii));
         step.gated.push_back(static_cast<std::size_t>(i));
         if (modelled && nu_i < 0.0) step.gated_low.push_back(static_cast<std::size_t>(i));
         continue;
@@ -323,6 +344,8 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
     return step;
   }
   if (kept.empty()) {
+    // No update, so no posterior mode: each LED's Gaussian density at the prediction.
+    step.log_likelihood = gated_log_density;
     step.status = TrackStatus::coasting;
     step.message = "every LED failed the innovation gate";
     return step;
@@ -428,6 +451,30 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
       post.P += (w / (1.0 + w)) * d * d.transpose();
       step.message = "two modes: a second one " + std::to_string(d.head<2>().norm()) + " m away";
     }
+  }
+  // Model likelihood (TrackStep::log_likelihood) by Laplace's approximation at the
+  // posterior mode s+, log p(m) = -1/2 [J(s+) + log|2 pi R| + log|P^-| - log|P+|]: the
+  // Gaussian N(nu; 0, H P^- H^T + R) at the prediction is exact only for a linear h, and
+  // a metre off the RSS is so curved that it misjudges which model fits. Each gated LED
+  // adds its misfit at s+ to J, as if it had been used: models that gate different LEDs
+  // are then judged on the same readings, and a model is not rewarded for gating the
+  // readings it cannot explain (blocked ones the fix caught never reach the filter).
+  {
+    const Eigen::LDLT<Eigen::MatrixXd> post_ldlt(post.P);
+    const double log_det_prior = P0_ldlt.vectorD().array().abs().log().sum();
+    const double log_det_post = post_ldlt.vectorD().array().abs().log().sum();
+    double ll = -0.5 * (cost(post.s, R_base) + (R_base.array() * 2.0 * std::numbers::pi).log().sum() +
+                        log_det_prior - log_det_post);
+    for (const std::size_t i : step.gated) {
+      const auto ii = static_cast<Eigen::Index>(i);
+      const double sigma_i = sigma.size() == n_leds ? sigma[ii] : 0.0;
+      const double R_ii = usable_sigma(sigma_i) ? sigma_i * sigma_i : config_.default_variance;
+      double h_i = 0.0;
+      predict(post.s, ii, h_i, H_i);
+      const double nu_i = rss[ii] - h_i;
+      ll += -0.5 * (nu_i * nu_i / R_ii + std::log(2.0 * std::numbers::pi * R_ii));
+    }
+    step.log_likelihood = ll;
   }
   const State& s = post.s;
   const Eigen::MatrixXd& Pn = post.P;

@@ -70,6 +70,10 @@ struct TrackStep {
   double nis = 0.0;
   int iterations = 0;              // Gauss-Newton iterations the update took
   double fading = 1.0;             // factor P^- was faded by (manoeuvre detected when > 1)
+  // Log density of all usable LEDs' RSS given the prediction, the model likelihood an
+  // IMM weighs its models by (Laplace's approximation at the posterior mode, ekf.cpp).
+  // 0 when no LED was usable.
+  double log_likelihood = 0.0;
   std::string message;
 };
 
@@ -106,6 +110,11 @@ class Ekf {
   // projected onto the nearest wall in the metric of P (velocity moves with it), the
   // estimate-projection method of Simon & Chia (2002). True when it had to move.
   bool constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi);
+
+  // Replaces the estimate of an initialised filter (an IMM's mixing step); s and P must
+  // have dimension() entries and P be symmetric positive definite. False (nothing
+  // changed) otherwise.
+  bool set_estimate(const State& s, const Covariance& P);
 
   double x_m() const { return s_[0]; }
   double y_m() const { return s_[1]; }
