@@ -7,10 +7,12 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numbers>
 #include <random>
 #include <vector>
 
 #include "vlp/alsq.hpp"
+#include "vlp/config_error.hpp"
 #include "vlp/lambertian.hpp"
 #include "vlp/map.hpp"
 
@@ -48,6 +50,28 @@ Eigen::Vector2d triangle(double t) {
 }
 const double kTriangleLength = 8.0 + 4.0 * std::sqrt(2.0);
 
+// A smooth walk at up to 1.1 m/s with accelerations up to 0.6 m/s^2: a Lissajous figure
+// about the room's middle, 20 s a lap.
+Eigen::Vector2d smooth_walk(double t) {
+  const double w = 2.0 * std::numbers::pi / 20.0;
+  return {2.5 + 1.8 * std::sin(w * t), 2.5 + 1.5 * std::sin(2.0 * w * t)};
+}
+const double kSmoothWalkLength = 20.0;  // seconds a lap
+
+// Stop and go round a 3 m square at 1 m/s: 2 s still at each corner, then a 90 degree
+// turn from rest.
+Eigen::Vector2d stop_and_go(double t) {
+  const Eigen::Vector2d c[] = {{1.0, 1.0}, {4.0, 1.0}, {4.0, 4.0}, {1.0, 4.0}, {1.0, 1.0}};
+  for (int k = 0; k < 4; ++k) {
+    if (t <= 2.0) return c[k];
+    t -= 2.0;
+    if (t <= 3.0) return c[k] + (c[k + 1] - c[k]) * (t / 3.0);
+    t -= 3.0;
+  }
+  return c[4];
+}
+const double kStopAndGoLength = 20.0;
+
 vlp::TrackerConfig paper_config() {
   vlp::TrackerConfig c;
   c.noise.kind = vlp::NoiseModelKind::paper;
@@ -61,9 +85,12 @@ struct RunStats {
   int frames = 0, resets = 0, tracked = 0, outside = 0;
 };
 
-// Walks the triangle laps times at rate_hz; frames in [gap_from_s, gap_to_s) are lost.
-RunStats run_triangle(const vlp::TrackerConfig& cfg, double rate_hz, std::uint64_t seed, bool tell_sigma,
-                 double gap_from_s = -1.0, double gap_to_s = -1.0, int laps = 1) {
+using PathFn = Eigen::Vector2d (*)(double);
+
+// Walks path (lap_s seconds a lap) laps times at rate_hz; frames in [gap_from_s,
+// gap_to_s) are lost.
+RunStats run_path(PathFn path, double lap_s, const vlp::TrackerConfig& cfg, double rate_hz, std::uint64_t seed,
+                  bool tell_sigma, double gap_from_s = -1.0, double gap_to_s = -1.0, int laps = 1) {
   const vlp::RoomMap map = vlp::paper_darkroom();
   vlp::Tracker tracker(map, cfg);
   if (tell_sigma)
@@ -72,10 +99,10 @@ RunStats run_triangle(const vlp::TrackerConfig& cfg, double rate_hz, std::uint64
   RunStats r;
   int fixes = 0;
   const double dt = 1.0 / rate_hz;
-  for (int k = 0; k * dt <= laps * kTriangleLength; ++k) {
+  for (int k = 0; k * dt <= laps * lap_s; ++k) {
     const double t = k * dt;
     if (t >= gap_from_s && t < gap_to_s) continue;
-    const Eigen::Vector2d truth = triangle(std::fmod(t, kTriangleLength));
+    const Eigen::Vector2d truth = path(std::fmod(t, lap_s));
     const vlp::TrackerOutput out = tracker.step(t, noisy_rss(map, truth, rng));
     ++r.frames;
     if (out.step.status == vlp::TrackStatus::reset) ++r.resets;
@@ -96,7 +123,49 @@ RunStats run_triangle(const vlp::TrackerConfig& cfg, double rate_hz, std::uint64
   return r;
 }
 
+RunStats run_triangle(const vlp::TrackerConfig& cfg, double rate_hz, std::uint64_t seed, bool tell_sigma,
+                      double gap_from_s = -1.0, double gap_to_s = -1.0, int laps = 1) {
+  return run_path(triangle, kTriangleLength, cfg, rate_hz, seed, tell_sigma, gap_from_s, gap_to_s, laps);
+}
+
 TEST(TrackerConfig, DefaultsAreValid) { EXPECT_NO_THROW(vlp::TrackerConfig{}.validate()); }
+
+TEST(TrackerConfig, ImmSettingsAreValidated) {
+  const auto bad = [](auto set) {
+    vlp::TrackerConfig c;
+    set(c.imm);
+    EXPECT_THROW(c.validate(), vlp::ConfigError);
+  };
+  bad([](vlp::ImmConfig& m) { m.quiet_accel_factor = 0.0; });
+  bad([](vlp::ImmConfig& m) { m.maneuver_accel_factor = std::numeric_limits<double>::infinity(); });
+  bad([](vlp::ImmConfig& m) { m.quiet_sojourn_s = -1.0; });
+  bad([](vlp::ImmConfig& m) { m.maneuver_sojourn_s = kNaN; });
+  bad([](vlp::ImmConfig& m) { m.initial_maneuver_probability = 1.0; });
+}
+
+TEST(Tracker, ImmOfOneModelIsTheEkf) {
+  // Disabled, the IMM is the manoeuvre model alone at probability 1: the EKF of Table II.
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  vlp::TrackerConfig cfg = paper_config();
+  cfg.imm.enabled = false;
+  cfg.constrain_to_room = false;
+  vlp::Tracker tracker(map, cfg);
+  for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+  vlp::Ekf ekf(map, cfg.ekf);
+  std::mt19937_64 rng(3);
+  for (int k = 0; k < 20; ++k) {
+    const Eigen::VectorXd m = noisy_rss(map, triangle(0.1 * k), rng);
+    const vlp::TrackerOutput out = tracker.step(0.1 * k, m);
+    if (k == 0) {
+      ekf.initialize(out.fix, 0.0);
+      continue;
+    }
+    ASSERT_NE(out.step.status, vlp::TrackStatus::reset) << k;
+    ekf.update(0.1 * k, m, out.sigma, out.fix.position_m.head<2>());
+    ASSERT_EQ(tracker.filter().probabilities().size(), 1u);
+    EXPECT_NEAR((out.position_m - Eigen::Vector2d(ekf.x_m(), ekf.y_m())).norm(), 0.0, 1e-12) << k;
+  }
+}
 
 TEST(Tracker, PerLedSigmaBeatsEqualWeightsOfTheRightScale) {
   // Only the per-LED weighting of Eq. 22 differs: without sigmas the tracker scales
@@ -132,6 +201,39 @@ TEST(Tracker, NeverDivergesFromHalfToHundredHertz) {
       // With Allan R (the paper's EKF) the track beats the fixes where steps are short.
       if (rate >= 10.0 && tell) {
         EXPECT_LT(r.track_error_m, r.fix_error_m) << rate;
+      }
+    }
+  }
+}
+
+TEST(Tracker, ImmBeatsTheFixesByAFifthAtTenHertzAndAbove) {
+  // Issue 6: the track's mean error at most 0.8 of the per-frame fixes' at 10 Hz and
+  // above, on the paper's triangle (90-135 degree corners at 1 m/s) and on two paths of
+  // other kinds, with both R settings. Ratio of the seed-averaged mean errors. The EKF
+  // alone (ImmConfig::enabled false, q = 2 m/s^2) measured 0.997 / 0.845 at 10 Hz on the
+  // triangle (Allan / scaled R, 20 seeds); the IMM 0.72 / 0.65, the other paths 0.72-0.76.
+  struct Case {
+    const char* name;
+    PathFn path;
+    double lap_s;
+  };
+  const Case cases[] = {{"triangle", triangle, kTriangleLength},
+                        {"smooth walk", smooth_walk, kSmoothWalkLength},
+                        {"stop and go", stop_and_go, kStopAndGoLength}};
+  for (const Case& c : cases) {
+    for (const double rate : {10.0, 50.0}) {
+      for (const bool tell : {true, false}) {
+        const int seeds = rate > 10.0 ? 8 : 40;
+        double track = 0.0, fix = 0.0;
+        for (int s = 0; s < seeds; ++s) {
+          const RunStats r = run_path(c.path, c.lap_s, paper_config(), rate, 300 + s, tell);
+          EXPECT_EQ(r.tracked, r.frames) << c.name;
+          track += r.track_error_m;
+          fix += r.fix_error_m;
+        }
+        std::printf("%-12s %4.0f Hz %-8s: track %.4f m, fix %.4f m, ratio %.3f (%d seeds)\n", c.name, rate,
+                    tell ? "allan R" : "scaled R", track / seeds, fix / seeds, track / fix, seeds);
+        EXPECT_LE(track, 0.8 * fix) << c.name << " " << rate << " Hz " << (tell ? "allan R" : "scaled R");
       }
     }
   }
@@ -178,7 +280,7 @@ TEST(Tracker, TwoLedsUpdateTheTrackAsDegraded) {
   std::mt19937_64 rng(9);
   const Eigen::Vector2d truth{3.0, 2.0};
   for (int k = 0; k < 10; ++k) tracker.step(0.1 * k, noisy_rss(map, truth, rng));
-  const double before = tracker.ekf().covariance().topLeftCorner<2, 2>().trace();
+  const double before = tracker.filter().covariance().topLeftCorner<2, 2>().trace();
   Eigen::VectorXd two = noisy_rss(map, truth, rng);
   two[1] = two[3] = two[4] = kNaN;
   vlp::TrackerOutput out;
@@ -195,7 +297,7 @@ TEST(Tracker, TwoLedsUpdateTheTrackAsDegraded) {
   EXPECT_LT(e, 3.0 * out.position_sigma_m);
   EXPECT_LT(e, 0.1);
   // Two LEDs fix both directions here: P stays bounded instead of growing as it would coasting.
-  const double after = tracker.ekf().covariance().topLeftCorner<2, 2>().trace();
+  const double after = tracker.filter().covariance().topLeftCorner<2, 2>().trace();
   EXPECT_LT(after, 10.0 * before);
 }
 
@@ -254,7 +356,9 @@ TEST(Tracker, BlockedLedDoesNotPullTheTrackAtOneHertz) {
 
 TEST(Tracker, NeesStaysInsideItsChiSquareBand) {
   // Monte Carlo runs of a walk that follows the filter's own motion model (white
-  // acceleration of the configured density, Table II's Q), from the middle of the room
+  // acceleration of the IMM's quiet model, Table II's Q; the manoeuvre model, 20 times
+  // larger, is there too, so the covariance checked is the IMM's combined one; a walk
+  // of the manoeuvre model's q reads a mean of 2.37, measured), from the middle of the room
   // with a velocity drawn from the filter's initial velocity sigma. At each step k the
   // run-averaged position NEES times M is chi-square with 2M degrees of freedom when the
   // covariance is honest (Bar-Shalom, Li, Kirubarajan 2001, 5.4.2): its 95 % band must
@@ -264,11 +368,12 @@ TEST(Tracker, NeesStaysInsideItsChiSquareBand) {
   // the first five frames, measured), which the tracker's reset then repairs.
   const vlp::RoomMap map = vlp::paper_darkroom();
   vlp::TrackerConfig cfg = paper_config();
-  cfg.ekf.accel_noise_mps2 = 0.1;
+  const double q = 0.1;  // the walk's white acceleration: the IMM's quiet model
+  cfg.ekf.accel_noise_mps2 = q / cfg.imm.quiet_accel_factor;
   cfg.ekf.initial_velocity_sigma_mps = 0.2;
   cfg.constrain_to_room = false;
   const int runs = 50, steps = 60;
-  const double dt = 0.1, q = cfg.ekf.accel_noise_mps2;
+  const double dt = 0.1;
   std::vector<double> nees(steps, 0.0);
   std::mt19937_64 rng(21);
   std::normal_distribution<double> g(0.0, 1.0);

@@ -12,6 +12,7 @@ namespace vlp {
 void TrackerConfig::validate() const {
   alsq.validate();
   ekf.validate();
+  imm.validate();
   noise.validate();
   if (lost_after_frames < 1) throw ConfigError("TrackerConfig", 0, "lost_after_frames", "must be >= 1");
   if (!(lost_probability > 0.0 && lost_probability < 1.0))
@@ -34,7 +35,7 @@ TrackerConfig checked(TrackerConfig c) {
 Tracker::Tracker(RoomMap map, TrackerConfig config)
     : config_(checked(std::move(config))),
       solver_(map, config_.alsq),
-      ekf_(map, config_.ekf),
+      filter_(map, config_.ekf, config_.imm),
       model_error_(map_model_error(map, config_.noise), config_.noise),
       allan_sigma_(Eigen::VectorXd::Constant(static_cast<Eigen::Index>(map.leds.size()),
                                              std::numeric_limits<double>::quiet_NaN())) {
@@ -50,7 +51,7 @@ void Tracker::set_noise_sigma(std::size_t led, double sigma) {
 }
 
 void Tracker::restart() {
-  ekf_ = Ekf(map(), config_.ekf);
+  filter_ = Imm(map(), config_.ekf, config_.imm);
   gated_run_ = nis_run_ = disagree_run_ = 0;
 }
 
@@ -70,7 +71,7 @@ Eigen::VectorXd Tracker::white_sigma(const Eigen::VectorXd& row_sigma) const {
 }
 
 void Tracker::initialize(const Fix& fix, double t_s, TrackerOutput& out, const std::string& why) {
-  ekf_.initialize(fix, t_s);  // Table II step 1
+  filter_.initialize(fix, t_s);  // Table II step 1
   gated_run_ = nis_run_ = disagree_run_ = 0;
   out.step = TrackStep{};
   out.step.status = TrackStatus::reset;
@@ -122,14 +123,14 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     return f;
   };
   const auto finish = [&] {
-    if (config_.constrain_to_room) ekf_.constrain_position(Eigen::Vector2d::Zero(), map().size_m.head<2>());
-    out.have_track = ekf_.initialized();
+    if (config_.constrain_to_room) filter_.constrain_position(Eigen::Vector2d::Zero(), map().size_m.head<2>());
+    out.have_track = filter_.initialized();
     if (!out.have_track) return;
-    out.position_m = {ekf_.x_m(), ekf_.y_m()};
-    out.velocity_mps = {ekf_.vx_mps(), ekf_.vy_mps()};
-    out.tilt = ekf_.tilt();
-    out.covariance = ekf_.covariance().topLeftCorner<4, 4>();
-    out.position_sigma_m = ekf_.position_sigma_m();
+    out.position_m = {filter_.x_m(), filter_.y_m()};
+    out.velocity_mps = {filter_.vx_mps(), filter_.vy_mps()};
+    out.tilt = filter_.tilt();
+    out.covariance = filter_.covariance().topLeftCorner<4, 4>();
+    out.position_sigma_m = filter_.position_sigma_m();
   };
 
   // An LED the fix's residual test dropped (blocked light) does not update the track
@@ -141,7 +142,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   bool any_seen = false;
   for (Eigen::Index i = 0; i < n; ++i) any_seen |= std::isfinite(rss[i]) && rss[i] > 0.0;
 
-  if (!ekf_.initialized()) {
+  if (!filter_.initialized()) {
     if (fix.ok()) {
       initialize(fix_for_ekf(), t_s, out, "initialised from the fix");
     } else if (any_seen) {
@@ -152,8 +153,8 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
       room.covariance.setZero();
       room.covariance(0, 0) = map().size_m.x() * map().size_m.x() / 12.0;
       room.covariance(1, 1) = map().size_m.y() * map().size_m.y() / 12.0;
-      ekf_.initialize(room, t_s);
-      out.step = ekf_.update(t_s, rss_ekf, ekf_sigma);
+      filter_.initialize(room, t_s);
+      out.step = filter_.update(t_s, rss_ekf, ekf_sigma);
       if (out.step.status == TrackStatus::ok) out.step.status = TrackStatus::degraded;
       out.step.message = "no fix yet: started from the whole room; " + out.step.message;
     } else {
@@ -166,7 +167,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
 
   const std::optional<Eigen::Vector2d> start =
       fix.ok() ? std::optional<Eigen::Vector2d>(fix.position_m.head<2>()) : std::nullopt;
-  out.step = ekf_.update(t_s, rss_ekf, ekf_sigma, start);
+  out.step = filter_.update(t_s, rss_ekf, ekf_sigma, start);
   TrackStep& st = out.step;
   if (st.status == TrackStatus::not_initialized) {  // a gap longer than max_dt_s
     if (fix.ok()) initialize(fix_for_ekf(), t_s, out, "re-initialised from the fix after a gap: " + st.message);
@@ -187,8 +188,8 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   nis_run_ = nis_high ? nis_run_ + 1 : (st.leds_used > 0 ? 0 : nis_run_);
   bool disagree = false;
   if (fix.ok()) {
-    const Eigen::Vector2d d = Eigen::Vector2d(ekf_.x_m(), ekf_.y_m()) - fix.position_m.head<2>();
-    const Eigen::Matrix2d C = ekf_.covariance().topLeftCorner<2, 2>() + fix_for_ekf().covariance.topLeftCorner<2, 2>();
+    const Eigen::Vector2d d = Eigen::Vector2d(filter_.x_m(), filter_.y_m()) - fix.position_m.head<2>();
+    const Eigen::Matrix2d C = filter_.covariance().topLeftCorner<2, 2>() + fix_for_ekf().covariance.topLeftCorner<2, 2>();
     const Eigen::LDLT<Eigen::Matrix2d> ldlt(C);
     disagree = ldlt.info() == Eigen::Success && d.dot(ldlt.solve(d)) > disagree_chi2_;
   }

@@ -1,7 +1,8 @@
 #pragma once
 // One receiver's positioning, frame by frame: the ALSQ fix of every RSS frame (Eqs.
 // 13-27), R from the noise model (noise_model.hpp: Allan sigma, Eq. 22, plus the model
-// error, or the paper's R), and the EKF of Table II started from the first good fix,
+// error, or the paper's R), and the EKF of Table II (two of them in the IMM of imm.hpp:
+// a quiet and a manoeuvre model) started from the first good fix,
 // re-initialised from the fix when the track is lost. vlp-track, `vlp track` and the
 // evaluations all use this class, so that the service and the tools cannot disagree.
 //
@@ -27,6 +28,7 @@
 
 #include "vlp/alsq.hpp"
 #include "vlp/ekf.hpp"
+#include "vlp/imm.hpp"
 #include "vlp/map.hpp"
 #include "vlp/noise_model.hpp"
 
@@ -34,7 +36,8 @@ namespace vlp {
 
 struct TrackerConfig {
   AlsqConfig alsq;
-  EkfConfig ekf = walking_ekf();
+  EkfConfig ekf = walking_ekf();  // the IMM's manoeuvre model
+  ImmConfig imm;
   NoiseModelConfig noise;
   int lost_after_frames = 3;
   double lost_probability = 1e-4;  // false-alarm rate of the NIS and track-fix agreement tests
@@ -70,7 +73,7 @@ class Tracker {
 
   const RoomMap& map() const { return solver_.map(); }
   const TrackerConfig& config() const { return config_; }
-  const Ekf& ekf() const { return ekf_; }
+  const Imm& filter() const { return filter_; }
   // The relative model error e_i in use (noise kind model_error).
   const Eigen::VectorXd& model_error() const { return model_error_.model_error(); }
 
@@ -80,7 +83,7 @@ class Tracker {
 
   TrackerConfig config_;
   PositionSolver solver_;
-  Ekf ekf_;
+  Imm filter_;
   ModelErrorEstimator model_error_;
   Eigen::VectorXd allan_sigma_;
   double factor_sum_ = 0.0;  // paper kind: sum of chi2 / dof of the fixes made with R = C_R I
