@@ -52,7 +52,7 @@ void Tracker::set_noise_sigma(std::size_t led, double sigma) {
 
 void Tracker::restart() {
   filter_ = Imm(map(), config_.ekf, config_.imm);
-  gated_run_ = nis_run_ = disagree_run_ = 0;
+  gated_run_ = nis_run_ = disagree_run_ = any_run_ = 0;
 }
 
 Eigen::VectorXd Tracker::white_sigma(const Eigen::VectorXd& row_sigma) const {
@@ -72,7 +72,7 @@ Eigen::VectorXd Tracker::white_sigma(const Eigen::VectorXd& row_sigma) const {
 
 void Tracker::initialize(const Fix& fix, double t_s, TrackerOutput& out, const std::string& why) {
   filter_.initialize(fix, t_s);  // Table II step 1
-  gated_run_ = nis_run_ = disagree_run_ = 0;
+  gated_run_ = nis_run_ = disagree_run_ = any_run_ = 0;
   out.step = TrackStep{};
   out.step.status = TrackStatus::reset;
   out.step.leds_used = static_cast<int>(fix.used.size());
@@ -194,11 +194,16 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     disagree = ldlt.info() == Eigen::Success && d.dot(ldlt.solve(d)) > disagree_chi2_;
   }
   disagree_run_ = disagree ? disagree_run_ + 1 : (fix.ok() ? 0 : disagree_run_);
-  const int worst = std::max({gated_run_, nis_run_, disagree_run_});
+  // One test or another failing frame after frame is a lost track too: a track 2 m off
+  // with a wild velocity was gated, then beyond its NIS bound, then off the fix, in turn.
+  const bool judged = all_gated || st.leds_used > 0 || fix.ok();
+  any_run_ = (all_gated || nis_high || disagree) ? any_run_ + 1 : (judged ? 0 : any_run_);
+  const int worst = std::max({gated_run_, nis_run_, disagree_run_, any_run_});
   if (worst >= config_.lost_after_frames && fix.ok()) {
-    const std::string why = gated_run_ >= config_.lost_after_frames ? "every LED gated"
-                            : nis_run_ >= config_.lost_after_frames ? "innovations beyond their bound"
-                                                                    : "track and fix disagree";
+    const std::string why = gated_run_ >= config_.lost_after_frames   ? "every LED gated"
+                            : nis_run_ >= config_.lost_after_frames   ? "innovations beyond their bound"
+                            : disagree_run_ >= config_.lost_after_frames ? "track and fix disagree"
+                                                                         : "the gate, NIS or fix test failed";
     initialize(fix_for_ekf(), t_s, out,
                "track lost (" + why + " for " + std::to_string(worst) + " frames): re-initialised from the fix");
   } else if (st.status == TrackStatus::ok && (disagree || nis_high)) {

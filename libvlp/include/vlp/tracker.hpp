@@ -8,7 +8,8 @@
 //
 // The track is lost when, for lost_after_frames frames in a row, the gate rejected
 // every LED, or the normalised innovation squared exceeded its chi-square bound, or the
-// track and an ok fix disagreed beyond their joint covariance. Until it is re-initialised
+// track and an ok fix disagreed beyond their joint covariance (the same test each
+// frame or any of them). Until it is re-initialised
 // such a step is degraded, never ok.
 //
 // Noise bookkeeping: per-row sigmas (a CSV's sigma_<led> columns) win over the Allan
@@ -88,7 +89,7 @@ class Tracker {
   Eigen::VectorXd allan_sigma_;
   double factor_sum_ = 0.0;  // paper kind: sum of chi2 / dof of the fixes made with R = C_R I
   std::size_t factor_count_ = 0;
-  int gated_run_ = 0, nis_run_ = 0, disagree_run_ = 0;
+  int gated_run_ = 0, nis_run_ = 0, disagree_run_ = 0, any_run_ = 0;
   double disagree_chi2_ = 0.0;  // 2 dof bound of the track-fix test
   std::vector<double> nis_limit_;  // by degrees of freedom
 };
