@@ -208,10 +208,11 @@ TEST(Tracker, NeverDivergesFromHalfToHundredHertz) {
 
 TEST(Tracker, ImmBeatsTheFixesByAFifthAtTenHertzAndAbove) {
   // Issue 6: the track's mean error at most 0.8 of the per-frame fixes' at 10 Hz and
-  // above, on the paper's triangle (90-135 degree corners at 1 m/s) and on two paths of
-  // other kinds, with both R settings. Ratio of the seed-averaged mean errors. The EKF
-  // alone (ImmConfig::enabled false, q = 2 m/s^2) measured 0.997 / 0.845 at 10 Hz on the
-  // triangle (Allan / scaled R, 20 seeds); the IMM 0.72 / 0.65, the other paths 0.72-0.76.
+  // above, and at most theirs at 2 and 5 Hz, on the paper's triangle (90-135 degree
+  // corners at 1 m/s) and on two paths of other kinds, with both R settings. Ratio of
+  // the seed-averaged mean errors. The single EKF before the IMM (q = 2 m/s^2) measured
+  // 0.997 / 0.845 at 10 Hz on the triangle (Allan / scaled R, 20 seeds), 0.83-0.92 on
+  // the other paths; the IMM 0.68-0.76 (README, "Track against fix").
   struct Case {
     const char* name;
     PathFn path;
@@ -234,6 +235,21 @@ TEST(Tracker, ImmBeatsTheFixesByAFifthAtTenHertzAndAbove) {
         std::printf("%-12s %4.0f Hz %-8s: track %.4f m, fix %.4f m, ratio %.3f (%d seeds)\n", c.name, rate,
                     tell ? "allan R" : "scaled R", track / seeds, fix / seeds, track / fix, seeds);
         EXPECT_LE(track, 0.8 * fix) << c.name << " " << rate << " Hz " << (tell ? "allan R" : "scaled R");
+      }
+    }
+    // Below 10 Hz: at most the fixes' error (measured 0.92-0.98 at 2 Hz, 0.75-0.86 at 5).
+    for (const double rate : {2.0, 5.0}) {
+      for (const bool tell : {true, false}) {
+        const int seeds = 20;
+        double track = 0.0, fix = 0.0;
+        for (int s = 0; s < seeds; ++s) {
+          const RunStats r = run_path(c.path, c.lap_s, paper_config(), rate, 300 + s, tell, -1.0, -1.0, 4);
+          track += r.track_error_m;
+          fix += r.fix_error_m;
+        }
+        std::printf("%-12s %4.0f Hz %-8s: track %.4f m, fix %.4f m, ratio %.3f (%d seeds)\n", c.name, rate,
+                    tell ? "allan R" : "scaled R", track / seeds, fix / seeds, track / fix, seeds);
+        EXPECT_LE(track, fix) << c.name << " " << rate << " Hz " << (tell ? "allan R" : "scaled R");
       }
     }
   }

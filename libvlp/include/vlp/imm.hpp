@@ -14,7 +14,7 @@
 // 0.997 (Allan R) and 0.845 (scaled R) at 10 Hz, 20 seeds; a small q lags at the corners
 // until the tracker declares the track lost. The IMM's manoeuvre model takes over
 // within a frame or two of a corner and the quiet model once the path is straight:
-// 0.72 / 0.65 (tests/test_tracker.cpp, ImmBeatsTheFixes...).
+// 0.71 / 0.68 (README, "Track against fix"; tests/test_tracker.cpp asserts <= 0.8).
 #include <Eigen/Core>
 #include <cstddef>
 #include <optional>
@@ -38,8 +38,13 @@ struct ImmConfig {
   double quiet_accel_factor = 0.1;
   double maneuver_accel_factor = 2.0;
   // Mean time spent in each model before switching: the Markov matrix of a step dt has
-  // p_jj = exp(-dt / sojourn_j), so that it means the same at every frame rate.
-  double quiet_sojourn_s = 5.0;
+  // p_jj = exp(-dt / sojourn_j), so that it means the same at every frame rate. A quiet
+  // sojourn of 1 s mixes the models strongly across a 1 s step, where the quiet model's
+  // prediction in a curve would otherwise pull the track off the fixes: EKF/fix 1.010 /
+  // 1.023 on the smooth walk at 1 Hz with 5 s, 1.000 with 1 s (60 seeds); at 10 Hz
+  // 0.68-0.75 against 0.67-0.74. (On the 1 Hz field runs 5 s did better, mean 0.150
+  // against 0.155 m over all runs; the simulated walk decided.)
+  double quiet_sojourn_s = 1.0;
   double maneuver_sojourn_s = 1.0;
   double initial_maneuver_probability = 0.5;
   void validate() const;  // throws ConfigError(file "ImmConfig", key)
