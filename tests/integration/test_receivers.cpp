@@ -173,6 +173,105 @@ TEST(ReceiverTable, NewIdsAreAdmittedAtALimitedRate) {
   EXPECT_LE(t.size(), 101u);
 }
 
+// A receiver joining during a flood of fresh ids: the flood takes every new-id token the
+// moment it comes back, so only coming back gets the receiver in.
+TEST(ReceiverTable, AReceiverThatKeepsKnockingGetsInDuringAFlood) {
+  ReceiverLimits l = limits(64);
+  l.new_per_s = 20.0;
+  ReceiverTable<State> t(l, IdFilter{});
+  // 1000 fresh ids/s from t = 0; the honest id at 10 frames/s from t = 5 s (the burst of
+  // new-id tokens long spent), its frames between the flood's.
+  int fresh = 0;
+  double admitted_at = -1.0;
+  for (int ms = 0; ms < 10000; ++ms) {
+    const double now = ms * 1e-3;
+    t.admit("bogus" + std::to_string(fresh++), now);
+    if (ms < 5000 || ms % 100 != 50) continue;
+    if (auto* e = t.admit("honest", now + 1e-4)) {
+      if (admitted_at < 0) admitted_at = now;
+      t.good(*e);  // and stays: it has more good frames than the flood's ids
+    }
+  }
+  ASSERT_GE(admitted_at, 5.0) << "never admitted";
+  // Its third knock (5.25 s), within ~0.5 s of joining.
+  EXPECT_LE(admitted_at, 5.5);
+  EXPECT_NE(t.find("honest"), nullptr);
+  EXPECT_LE(t.size(), 64u);
+  EXPECT_LE(t.knocking(), l.knock_slots);
+}
+
+TEST(ReceiverTable, KnockingWorksUpToTheFloodRateTheSlotsAllow) {
+  // 64 slots: a 10 Hz receiver is remembered while fewer than 64 refused ids come between
+  // two of its frames, i.e. a flood below 640 ids/s; at 600/s it gets in, at 1000/s not.
+  for (const int per_s : {600, 1000}) {
+    ReceiverLimits l = limits(64);
+    l.new_per_s = 20.0;
+    l.knock_slots = 64;
+    ReceiverTable<State> t(l, IdFilter{});
+    bool admitted = false;
+    // The honest frames, 5.0503 s, 5.1503 s, ...: between two of the flood's, not where
+    // the new-id bucket's token comes back (which the flood takes).
+    double frame = 5.0503;
+    for (int k = 0; k < 10 * per_s; ++k) {
+      t.admit("bogus" + std::to_string(k), static_cast<double>(k) / per_s);
+      for (; frame < static_cast<double>(k + 1) / per_s; frame += 0.1) admitted = admitted || t.admit("honest", frame);
+      EXPECT_LE(t.knocking(), 64u);
+    }
+    EXPECT_EQ(admitted, per_s == 600) << per_s << " fresh ids/s";
+  }
+}
+
+TEST(ReceiverTable, WithoutKnockingAJoinerDuringAFloodWaitsForLuck) {
+  // The same flood with returning admissions off: the honest id's frames never find a
+  // token, which the flood takes within the millisecond it comes back.
+  ReceiverLimits l = limits(64);
+  l.new_per_s = 20.0;
+  l.returning_per_s = 0.0;
+  ReceiverTable<State> t(l, IdFilter{});
+  int fresh = 0;
+  bool admitted = false;
+  for (int ms = 0; ms < 10000; ++ms) {
+    const double now = ms * 1e-3;
+    t.admit("bogus" + std::to_string(fresh++), now);
+    t.admit("bogus" + std::to_string(fresh++), now + 5e-4);
+    if (ms >= 5000 && ms % 100 == 50) admitted = admitted || t.admit("honest", now + 1e-4) != nullptr;
+  }
+  EXPECT_FALSE(admitted);
+}
+
+TEST(ReceiverTable, RepeatingEachFreshIdIsStillLimited) {
+  ReceiverLimits l = limits(16);
+  l.new_per_s = 20.0;
+  ReceiverTable<State> t(l, IdFilter{});
+  // Each fresh id sent `knocks` (3) times in a row, 1000 frames/s for 10 s.
+  std::size_t admitted = 0;
+  for (int i = 0; i < 10000; ++i) {
+    const std::string id = "bogus" + std::to_string(i / 3);
+    admitted += !t.find(id) && t.admit(id, i * 1e-3);  // a new entry, not the one of the last frame
+  }
+  // A second of each budget banked (16 new, 5 returning), then 20 + 5 a second.
+  EXPECT_LE(admitted, 16u + 5u + (20u + 5u) * 10u + 1u);
+  EXPECT_GE(admitted, 16u + (20u + 5u) * 10u - 1u);
+  EXPECT_LE(t.size(), 16u);
+  EXPECT_LE(t.knocking(), l.knock_slots);
+}
+
+TEST(KnockList, CountsWithinTheWindowAndForgetsTheLeastRecent) {
+  KnockList k(2, 1.0);
+  EXPECT_EQ(k.knock("a", 0.0), 1u);
+  EXPECT_EQ(k.knock("a", 0.5), 2u);
+  EXPECT_EQ(k.knock("a", 1.5), 1u);  // past the window of its first knock: counted anew
+  EXPECT_EQ(k.knock("b", 1.6), 1u);
+  EXPECT_EQ(k.knock("a", 1.7), 2u);  // a is now the most recent
+  EXPECT_EQ(k.knock("c", 1.8), 1u);  // evicts b
+  EXPECT_EQ(k.size(), 2u);
+  EXPECT_EQ(k.knock("b", 1.9), 1u);  // b was forgotten; evicts a
+  EXPECT_EQ(k.knock("a", 2.0), 1u);
+  k.forget("a");
+  EXPECT_EQ(k.size(), 1u);
+  EXPECT_EQ(k.knock("a", 2.1), 1u);
+}
+
 TEST(ReceiverTable, SilentEntriesExpire) {
   std::vector<std::string> removed;
   ReceiverTable<State> t(limits(8, 10.0), IdFilter{},

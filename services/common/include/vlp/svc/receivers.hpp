@@ -18,6 +18,13 @@
 // receiver's set-up and its first outputs. Every removal goes through the table's on_remove callback, so a
 // service can free what it holds elsewhere (DDS instances, state files).
 //
+// Returning ids: during a flood of fresh ids the new_per_s budget goes to whichever id
+// asks first after a token comes back, nearly always the flood. An id refused as busy is
+// remembered (KnockList, a bounded LRU); one that comes back knocks times within
+// knock_window_s keeps sending, like a receiver and unlike a fresh id of the flood, and
+// is admitted from a budget of its own (returning_per_s) that ids seen once never touch.
+// A peer repeating each fresh id is still held to new_per_s + returning_per_s.
+//
 // Pure logic: times are seconds on a monotonic clock passed in by the caller.
 #include <fnmatch.h>
 
@@ -28,6 +35,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <list>
 #include <map>
 #include <string>
 #include <string_view>
@@ -159,6 +167,64 @@ struct ReceiverLimits {
   double rate = 0.0;                // default token rate of a new entry's bucket (per s)
   double burst_s = 1.0;             // bucket capacity: this many seconds at its rate
   double new_per_s = 20.0;          // admissions of unconfigured ids per second
+  // Returning ids (see above): remembered at most (an id is remembered while fewer than
+  // this many other refused ids come between two of its frames: 81920 fresh ids/s against
+  // a receiver at 10 Hz; about 2 MB), knocks that admit, within how long, and their own
+  // admissions per second (a burst of one second's).
+  std::size_t knock_slots = 8192;
+  std::uint32_t knocks = 3;
+  double knock_window_s = 2.0;
+  double returning_per_s = 5.0;
+};
+
+// Ids refused as busy and how often each came back: a least-recently-knocked list of at
+// most slots ids, O(log slots) a knock. An id knocking at least once per `slots` other
+// refused ids stays remembered, however many ids a flood sends overall.
+class KnockList {
+ public:
+  KnockList(std::size_t slots, double window_s) : slots_(slots), window_s_(window_s) {}
+
+  // Counts a knock of id at now_s; the knocks within window_s of its first one, this one
+  // included (a knock after the window starts the count again).
+  std::uint32_t knock(std::string_view id, double now_s) {
+    if (slots_ == 0) return 1;
+    if (const auto it = index_.find(id); it != index_.end()) {
+      lru_.splice(lru_.begin(), lru_, it->second);  // most recent first; iterators stay valid
+      Knock& k = *it->second;
+      if (now_s - k.first_s > window_s_) {
+        k.first_s = now_s;
+        k.n = 0;
+      }
+      if (k.n < std::numeric_limits<std::uint32_t>::max()) ++k.n;
+      return k.n;
+    }
+    if (lru_.size() >= slots_) {
+      index_.erase(lru_.back().id);
+      lru_.pop_back();
+    }
+    lru_.push_front(Knock{std::string(id), now_s, 1});
+    index_.emplace(lru_.front().id, lru_.begin());  // the key views the node's own string
+    return 1;
+  }
+  void forget(std::string_view id) {
+    if (const auto it = index_.find(id); it != index_.end()) {
+      const auto node = it->second;
+      index_.erase(it);
+      lru_.erase(node);
+    }
+  }
+  std::size_t size() const { return lru_.size(); }
+
+ private:
+  struct Knock {
+    std::string id;
+    double first_s;
+    std::uint32_t n;
+  };
+  std::size_t slots_;
+  double window_s_;
+  std::list<Knock> lru_;
+  std::map<std::string_view, std::list<Knock>::iterator> index_;
 };
 
 template <class State>
@@ -179,7 +245,9 @@ class ReceiverTable {
       : limits_(limits),
         filter_(std::move(filter)),
         on_remove_(std::move(on_remove)),
-        admissions_(limits.new_per_s, static_cast<double>(limits.max_receivers), -1e300) {}
+        admissions_(limits.new_per_s, static_cast<double>(limits.max_receivers), -1e300),
+        knocks_(limits.knock_slots, limits.knock_window_s),
+        returning_(limits.returning_per_s, limits.returning_per_s, -1e300) {}
 
   // The entry of id (created if it may be), touched at now_s; null with the reason if not.
   // id must be valid_id (checked by the caller, which counts what it drops).
@@ -194,7 +262,8 @@ class ReceiverTable {
       return nullptr;
     }
     const bool configured = filter_.configured(id);
-    if (!configured && !admissions_.take(now_s)) {
+    if (!configured && !admissions_.take(now_s) &&
+        !(knocks_.knock(id, now_s) >= limits_.knocks && returning_.take(now_s))) {
       if (why) *why = Refusal::busy;
       return nullptr;
     }
@@ -202,6 +271,7 @@ class ReceiverTable {
       if (why) *why = Refusal::full;
       return nullptr;
     }
+    if (!configured) knocks_.forget(id);
     Entry e;
     e.configured = configured;
     e.last_seen_s = now_s;
@@ -249,11 +319,16 @@ class ReceiverTable {
     return it == entries_.end() ? nullptr : &it->second;
   }
   std::size_t size() const { return entries_.size(); }
+  std::size_t knocking() const { return knocks_.size(); }
   const IdFilter& filter() const { return filter_; }
   const ReceiverLimits& limits() const { return limits_; }
   template <class F>
   void for_each(F&& f) {
     for (auto& [id, e] : entries_) f(id, e);
+  }
+  template <class F>
+  void for_each(F&& f) const {
+    for (const auto& [id, e] : entries_) f(id, e);
   }
 
  private:
@@ -286,6 +361,8 @@ class ReceiverTable {
   Map entries_;
   std::size_t unconfigured_ = 0;
   TokenBucket admissions_;
+  KnockList knocks_;
+  TokenBucket returning_;
 };
 
 }  // namespace vlp::svc
