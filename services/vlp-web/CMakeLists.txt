@@ -11,7 +11,9 @@ if(NOT VLP_NPM OR NOT CPP_HTTPLIB_FOUND)
 endif()
 
 add_library(vlp_web_state STATIC web_state.cpp)
-target_include_directories(vlp_web_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# receivers.hpp of the service skeleton is header-only: its headers, not its DDS.
+target_include_directories(vlp_web_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                                                ${PROJECT_SOURCE_DIR}/services/common/include)
 target_link_libraries(vlp_web_state PUBLIC vlp::map nlohmann_json::nlohmann_json)
 target_compile_features(vlp_web_state PUBLIC cxx_std_20)
 

@@ -17,6 +17,7 @@
 
 #include "vlp/config_error.hpp"
 #include "vlp/map.hpp"
+#include "vlp/svc/receiver_config.hpp"
 #include "vlp/svc/receivers.hpp"
 #include "vlp/svc/service.hpp"
 #include "web_state.hpp"
@@ -66,7 +67,9 @@ struct WebConfig {
   double update_period_ms = 200.0;
   double stale_s = 1.0;
   std::size_t trail_points = 300;
-  std::size_t max_receivers = 64;
+  // receivers, max_receivers, receiver_expiry_s, probation_frames, new_receivers_per_s as
+  // in the services (time_window_s: vlp-web keeps no per-frame clock, so unused).
+  vlp::svc::ReceiverConfig rx;
 
   void validate() const {
     const char* s = "WebConfig";
@@ -77,7 +80,8 @@ struct WebConfig {
       throw ConfigError(s, 0, "update_period_ms", "must be 20-10000");
     if (!(stale_s > 0.0 && stale_s <= 3600.0)) throw ConfigError(s, 0, "stale_s", "must be > 0 and <= 3600");
     if (trail_points < 1 || trail_points > 10000) throw ConfigError(s, 0, "trail_points", "must be 1-10000");
-    if (max_receivers < 1 || max_receivers > 1024) throw ConfigError(s, 0, "max_receivers", "must be 1-1024");
+    rx.validate();
+    if (rx.max_receivers > 1024) throw ConfigError(s, 0, "max_receivers", "must be 1-1024");
     if (!www_dir.empty() && !std::filesystem::is_regular_file(std::filesystem::path(www_dir) / "index.html"))
       throw ConfigError(s, 0, "www_dir", "has no index.html: " + www_dir);
   }
@@ -91,11 +95,11 @@ std::string str(const char (&s)[N]) {
 // The DDS thread writes, the HTTP threads read: one mutex over the state.
 class Hub {
  public:
-  Hub(vlp::RoomMap map, vlp::web::WebLimits limits)
-      : state_(std::move(map), limits), map_event_(vlp::web::sse_event("map", state_.map_json())) {}
+  Hub(vlp::RoomMap map, vlp::web::WebLimits limits, vlp::svc::IdFilter allowed)
+      : state_(std::move(map), limits, std::move(allowed)), map_event_(vlp::web::sse_event("map", state_.map_json())) {}
 
   template <class F>
-  bool apply(F f) {
+  auto apply(F f) {
     std::lock_guard lk(mu_);
     return f(state_);
   }
@@ -141,7 +145,14 @@ int main(int argc, char** argv) {
     o.add("update_period_ms", cfg.update_period_ms, "interval of the state events");
     o.add("stale_s", cfg.stale_s, "a receiver without a fix this long is marked stale");
     o.add("trail_points", cfg.trail_points, "track positions kept per receiver for the trail");
-    o.add("max_receivers", cfg.max_receivers, "receivers shown at most (bounds memory)");
+    o.add("receivers", cfg.rx.receivers,
+          "show only these receivers: exact ids (always shown) or fnmatch patterns (repeatable; default all)",
+          "--receiver");
+    o.add("max_receivers", cfg.rx.max_receivers, "receivers shown at most besides the configured ones (bounds memory)");
+    o.add("receiver_expiry_s", cfg.rx.receiver_expiry_s, "a receiver silent this long is forgotten");
+    o.add("probation_frames", cfg.rx.probation_frames,
+          "good fixes and tracks before a new receiver can no longer be displaced by another new id");
+    o.add("new_receivers_per_s", cfg.rx.new_receivers_per_s, "new receiver ids admitted per second at most");
     svc.parse(ac, av);
     svc.validate(cfg);
     const std::string www = cfg.www_dir.empty() ? default_www_dir() : cfg.www_dir;
@@ -149,7 +160,11 @@ int main(int argc, char** argv) {
       throw ConfigError(www, 0, "www_dir", "no index.html here (build vlp-web-www, or give --www-dir)");
     vlp::RoomMap map = vlp::parse_map(vlp::svc::read_config_file(cfg.map_path), cfg.map_path);
     spdlog::info("map {}: {} LEDs; page from {}", cfg.map_path, map.leds.size(), www);
-    Hub hub(std::move(map), {cfg.max_receivers, cfg.trail_points, cfg.stale_s});
+    spdlog::info("receivers: {}", cfg.rx.filter().describe());
+    Hub hub(std::move(map),
+            {cfg.rx.max_receivers, cfg.trail_points, cfg.stale_s, cfg.rx.receiver_expiry_s, cfg.rx.probation_frames,
+             cfg.rx.new_receivers_per_s},
+            cfg.rx.filter());
 
     // Ids outside the documented set never reach the page (docs/topics.md), as at every
     // other service's door.
@@ -158,9 +173,10 @@ int main(int argc, char** argv) {
       svc.drops().drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id)));
       return true;
     };
+    // Refusals counted by reason; an id the allow-list does not name is not ours.
     const auto refused = [&](const std::string& id) {
-      svc.drops().drop("refused", fmt::format("{}: refused (empty, an LED not in the map, or beyond "
-                                              "max_receivers {})", id, cfg.max_receivers));
+      const std::string why = hub.apply([](auto& st) { return std::string(st.refusal()); });
+      if (why != "not_allowed") svc.drops().drop(why, fmt::format("{}: refused", id));
     };
     svc.subscribe<vlp_Fix>([&](const vlp_Fix& s, const dds_sample_info_t&) {
       vlp::web::FixIn f{str(s.receiver_id), s.x_m, s.y_m, s.hdop, str(s.status)};
@@ -188,13 +204,16 @@ int main(int argc, char** argv) {
         n.curve.emplace_back(s.curve._buffer[i].tau_s, s.curve._buffer[i].oadev);
       n.ok = s.ok;
       n.message = str(s.message);
-      if (!hub.apply([&](auto& st) { return st.on_noise(n); })) refused(n.receiver_id + "/" + n.led_id);
+      if (!hub.apply([&](auto& st) { return st.on_noise(n, vlp::svc::realtime_ns()); }))
+        refused(n.receiver_id + "/" + vlp::svc::printable(n.led_id));
     });
     svc.subscribe<vlp_AcquireStatus>([&](const vlp_AcquireStatus& s, const dds_sample_info_t&) {
       vlp::web::StatusIn st{str(s.receiver_id), s.connected, s.frames_ok, s.lost_frames};
       if (bad_id(st.receiver_id)) return;
-      if (!hub.apply([&](auto& w) { return w.on_status(st); })) refused(st.receiver_id);
+      if (!hub.apply([&](auto& w) { return w.on_status(st, vlp::svc::realtime_ns()); })) refused(st.receiver_id);
     });
+
+    svc.on_tick([&] { hub.apply([](auto& st) { return st.expire(vlp::svc::realtime_ns()); }); });
 
     httplib::Server http;
     // One thread per event stream, plus some for the static files.

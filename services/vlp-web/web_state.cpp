@@ -40,50 +40,77 @@ std::optional<Ellipse> error_ellipse(double sxx, double sxy, double syy) {
   return Ellipse{std::sqrt(l1), std::sqrt(std::max(0.0, l2)), angle};
 }
 
-WebState::WebState(RoomMap map, WebLimits limits) : map_(std::move(map)), limits_(limits) {}
+WebState::WebState(RoomMap map, WebLimits limits, vlp::svc::IdFilter allowed)
+    : map_(std::move(map)), limits_(limits), table_(table_limits(limits), std::move(allowed)) {}
 
-WebState::Receiver* WebState::receiver(const std::string& id) {
-  if (id.empty()) return nullptr;
-  auto it = receivers_.find(id);
-  if (it != receivers_.end()) return &it->second;
-  if (receivers_.size() >= limits_.max_receivers) return nullptr;
-  return &receivers_[id];
+vlp::svc::ReceiverLimits WebState::table_limits(const WebLimits& l) {
+  vlp::svc::ReceiverLimits t;
+  t.max_receivers = l.max_receivers;
+  t.expiry_s = l.expiry_s;
+  t.probation_frames = l.probation_frames;
+  t.new_per_s = l.new_per_s;
+  return t;
 }
 
+WebState::Table::Entry* WebState::receiver(const std::string& id, std::int64_t now_ns) {
+  if (id.empty()) {
+    refusal_ = "empty_id";
+    return nullptr;
+  }
+  Table::Refusal why{};
+  Table::Entry* e = table_.admit(id, static_cast<double>(now_ns) * 1e-9, &why);
+  if (!e) {
+    refusal_ = why == Table::Refusal::not_allowed ? "not_allowed"
+               : why == Table::Refusal::busy      ? "new_id_limited"
+                                                  : "too_many_receivers";
+  }
+  return e;
+}
+
+std::size_t WebState::expire(std::int64_t now_ns) { return table_.expire(static_cast<double>(now_ns) * 1e-9); }
+
 bool WebState::on_fix(const FixIn& f, std::int64_t now_ns) {
-  Receiver* r = receiver(f.receiver_id);
-  if (!r) return false;
+  Table::Entry* e = receiver(f.receiver_id, now_ns);
+  if (!e) return false;
+  Receiver* r = &e->state;
   r->fix = f;
   r->last_fix_ns = now_ns;
   add_arrival(r->fix_arrivals, now_ns);
+  if (f.status == "ok" || f.status == "outliers_dropped") table_.good(*e);
   return true;
 }
 
 bool WebState::on_track(const TrackIn& t, std::int64_t now_ns) {
-  Receiver* r = receiver(t.receiver_id);
-  if (!r) return false;
+  Table::Entry* e = receiver(t.receiver_id, now_ns);
+  if (!e) return false;
+  Receiver* r = &e->state;
   r->track = t;
   add_arrival(r->track_arrivals, now_ns);
   if (std::isfinite(t.x_m) && std::isfinite(t.y_m)) {
     r->trail.push_back({++trail_seq_, t.x_m, t.y_m});
     while (r->trail.size() > limits_.trail_points) r->trail.pop_front();
   }
+  if (t.status == "ok") table_.good(*e);
   return true;
 }
 
-bool WebState::on_noise(const NoiseIn& n) {
-  if (!map_.find(n.led_id)) return false;
-  Receiver* r = receiver(n.receiver_id);
-  if (!r) return false;
+bool WebState::on_noise(const NoiseIn& n, std::int64_t now_ns) {
+  if (!map_.find(n.led_id)) {
+    refusal_ = "unknown_led";
+    return false;
+  }
+  Table::Entry* e = receiver(n.receiver_id, now_ns);
+  if (!e) return false;
+  Receiver* r = &e->state;
   r->noise_seq = ++noise_seq_;
   r->noise[n.led_id] = Noise{n, r->noise_seq};
   return true;
 }
 
-bool WebState::on_status(const StatusIn& s) {
-  Receiver* r = receiver(s.receiver_id);
-  if (!r) return false;
-  r->status = s;
+bool WebState::on_status(const StatusIn& s, std::int64_t now_ns) {
+  Table::Entry* e = receiver(s.receiver_id, now_ns);
+  if (!e) return false;
+  e->state.status = s;
   return true;
 }
 
@@ -104,7 +131,8 @@ json WebState::map_json() const {
 json WebState::update(std::int64_t now_ns, Cursor& cursor) const {
   json out_receivers = json::array();
   json noise = json::object();
-  for (const auto& [id, r] : receivers_) {
+  table_.for_each([&](const std::string& id, const Table::Entry& entry) {
+    const Receiver& r = entry.state;
     json rx = {{"id", id}};
     const bool disconnected = r.status && !r.status->connected;
     const double age_s = r.fix ? static_cast<double>(now_ns - r.last_fix_ns) * 1e-9 : NAN;
@@ -153,7 +181,7 @@ json WebState::update(std::int64_t now_ns, Cursor& cursor) const {
       }
       noise[id] = std::move(leds);
     }
-  }
+  });
   cursor.trail_seq = trail_seq_;
   cursor.noise_seq = noise_seq_;
   return {{"time_ns", now_ns}, {"stale_s", limits_.stale_s}, {"receivers", out_receivers}, {"noise", noise}};

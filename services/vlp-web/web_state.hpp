@@ -2,6 +2,13 @@
 // vlp-web's view of the pipeline, without DDS or HTTP: the latest fix, track, noise and
 // link status of every receiver, a bounded trail of track positions, and the JSON the
 // page receives over server-sent events. Not thread-safe: vlp-web holds one mutex.
+//
+// Any peer can publish under ids it invents (issue 9): the receivers are a ReceiverTable
+// (vlp/svc/receivers.hpp) as in the services, so fresh ids never displace a receiver
+// that has sent probation_frames good fixes and tracks, new ids get in at most
+// new_per_s a second (and one that keeps sending during a flood of them still does),
+// ids the allow-list names are always shown, and a receiver silent for expiry_s is
+// forgotten.
 #include <nlohmann/json.hpp>
 
 #include <array>
@@ -15,6 +22,7 @@
 #include <vector>
 
 #include "vlp/map.hpp"
+#include "vlp/svc/receivers.hpp"
 
 namespace vlp::web {
 
@@ -22,6 +30,9 @@ struct WebLimits {
   std::size_t max_receivers = 64;  // ids beyond are refused: bounds the state and the JSON
   std::size_t trail_points = 300;  // per receiver (30 s at 10 Hz)
   double stale_s = 1.0;            // no fix for longer: the receiver is marked stale
+  double expiry_s = 300.0;         // no sample for longer: the receiver is forgotten
+  std::uint64_t probation_frames = 50;  // good fixes and tracks before fresh ids cannot displace it
+  double new_per_s = 20.0;         // new ids admitted per second
 };
 
 struct FixIn {
@@ -68,14 +79,23 @@ struct Cursor {
 
 class WebState {
  public:
-  WebState(RoomMap map, WebLimits limits);
+  // allowed: the `receivers` allow-list (ids named exactly are always admitted).
+  WebState(RoomMap map, WebLimits limits, vlp::svc::IdFilter allowed = {});
 
-  // Each returns false when the sample was refused: a new receiver beyond
-  // max_receivers, an empty id, or (noise) an LED not in the map.
+  // Each returns false when the sample was refused, and refusal() says why: an empty id,
+  // one the allow-list does not name, a new id beyond the admission rate or when every
+  // one of max_receivers is established, or (noise) an LED not in the map. now_ns: the
+  // host clock (rates, staleness, expiry).
   bool on_fix(const FixIn& f, std::int64_t now_ns);
   bool on_track(const TrackIn& t, std::int64_t now_ns);
-  bool on_noise(const NoiseIn& n);
-  bool on_status(const StatusIn& s);
+  bool on_noise(const NoiseIn& n, std::int64_t now_ns);
+  bool on_status(const StatusIn& s, std::int64_t now_ns);
+  // The reason of the last refusal, a drop reason: "empty_id", "not_allowed",
+  // "new_id_limited", "too_many_receivers", "unknown_led".
+  const char* refusal() const { return refusal_; }
+
+  // Forgets the receivers silent for expiry_s; how many.
+  std::size_t expire(std::int64_t now_ns);
 
   // The room: name, size, frame and LEDs.
   nlohmann::json map_json() const;
@@ -84,7 +104,7 @@ class WebState {
   // gives a page that just connected everything there is.
   nlohmann::json update(std::int64_t now_ns, Cursor& cursor) const;
 
-  std::size_t receiver_count() const { return receivers_.size(); }
+  std::size_t receiver_count() const { return table_.size(); }
 
  private:
   struct Noise {
@@ -106,12 +126,16 @@ class WebState {
     std::uint64_t noise_seq = 0;         // newest of noise
   };
 
-  Receiver* receiver(const std::string& id);
+  using Table = vlp::svc::ReceiverTable<Receiver>;
+
+  Table::Entry* receiver(const std::string& id, std::int64_t now_ns);
+  static vlp::svc::ReceiverLimits table_limits(const WebLimits& l);
 
   RoomMap map_;
   WebLimits limits_;
-  std::map<std::string, Receiver> receivers_;
+  Table table_;
   std::uint64_t trail_seq_ = 0, noise_seq_ = 0;
+  const char* refusal_ = "";
 };
 
 // One server-sent event, "event: NAME\ndata: JSON\n\n". The JSON is ASCII (every

@@ -58,7 +58,7 @@ TEST(WebState, MarksRatesAndStaleness) {
   EXPECT_EQ((*r)["mark"], "stale");
   EXPECT_LT((*r)["fix_hz"].get<int>(), 10);
   // The link down: disconnected, whatever the fixes.
-  ASSERT_TRUE(st.on_status({"rx1", false, 10, 3}));
+  ASSERT_TRUE(st.on_status({"rx1", false, 10, 3}, t0 + 2 * kS));
   ASSERT_TRUE(st.on_fix(fix("rx1"), t0 + 2 * kS));
   u = st.update(t0 + 2 * kS, c);
   r = find_rx(u, "rx1");
@@ -93,9 +93,10 @@ TEST(WebState, NoiseIsSentWhenItChangesAndOnlyForMapLeds) {
   n.N = 9.5e-5;
   n.ok = true;
   n.curve = {{0.1, 3e-4}, {0.2, 2.1e-4}};
-  ASSERT_TRUE(st.on_noise(n));
+  ASSERT_TRUE(st.on_noise(n, kS));
   n.led_id = "LED9";
-  EXPECT_FALSE(st.on_noise(n));
+  EXPECT_FALSE(st.on_noise(n, kS));
+  EXPECT_STREQ(st.refusal(), "unknown_led");
   Cursor c;
   json u = st.update(kS, c);
   ASSERT_TRUE(u["noise"].contains("rx1"));
@@ -108,14 +109,72 @@ TEST(WebState, NoiseIsSentWhenItChangesAndOnlyForMapLeds) {
 }
 
 TEST(WebState, ReceiversBeyondTheLimitAreRefused) {
-  WebState st(vlp::paper_darkroom(), {2, 10, 1.0});
+  vlp::web::WebLimits l{2, 10, 1.0};
+  l.probation_frames = 1;
+  WebState st(vlp::paper_darkroom(), l);
   EXPECT_TRUE(st.on_fix(fix("a"), kS));
-  EXPECT_TRUE(st.on_track(track("b", 0, 0), kS));
+  EXPECT_TRUE(st.on_track(track("b", 0, 0), kS));  // both established by their first good output
   EXPECT_FALSE(st.on_fix(fix("c"), kS));
-  EXPECT_FALSE(st.on_status({"d", true, 0, 0}));
+  EXPECT_STREQ(st.refusal(), "new_id_limited");  // the burst of 2 new ids is spent
+  EXPECT_FALSE(st.on_fix(fix("c"), 2 * kS));
+  EXPECT_STREQ(st.refusal(), "too_many_receivers");  // a token again, but no room
+  EXPECT_FALSE(st.on_status({"d", true, 0, 0}, kS));
   EXPECT_FALSE(st.on_fix(fix(""), kS));
+  EXPECT_STREQ(st.refusal(), "empty_id");
   EXPECT_TRUE(st.on_fix(fix("a"), kS));  // known ones still update
   EXPECT_EQ(st.receiver_count(), 2u);
+}
+
+// Fresh ids (issue 9): a churn of them never displaces a receiver that is sending good
+// fixes, keeps the state at max_receivers, and a receiver joining during the churn gets
+// in; silent receivers are forgotten, those the allow-list names always shown.
+TEST(WebState, FreshIdChurnNeitherGrowsNorDisplacesNorLocksOut) {
+  vlp::web::WebLimits l;
+  l.max_receivers = 8;
+  l.probation_frames = 5;
+  WebState st(vlp::paper_darkroom(), l, vlp::svc::IdFilter({"rx-lab", "*"}));
+  const std::int64_t t0 = 1000 * kS;
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(st.on_fix(fix("rx-old"), t0 + i * kS / 10));
+  // 10 s of 1000 fresh ids/s; rx-old goes on at 10 Hz, rx-new joins at 5 s.
+  bool new_in = false;
+  std::int64_t new_in_at = 0;
+  for (int ms = 0; ms < 10000; ++ms) {
+    const std::int64_t now = t0 + kS + ms * kS / 1000;
+    st.on_track(track("bogus" + std::to_string(ms), 1, 1), now);
+    if (ms % 100 == 50) {
+      EXPECT_TRUE(st.on_fix(fix("rx-old"), now + 1000)) << ms;
+      if (ms >= 5000 && !new_in && st.on_fix(fix("rx-new"), now + 2000)) {
+        new_in = true;
+        new_in_at = ms;
+      }
+    }
+    EXPECT_LE(st.receiver_count(), 8u);
+  }
+  EXPECT_TRUE(new_in) << "a receiver joining during the churn";
+  EXPECT_LE(new_in_at, 5500) << "ms into the churn";
+  EXPECT_TRUE(st.on_fix(fix("rx-lab"), t0 + 11 * kS));  // configured: beside max_receivers
+  EXPECT_EQ(st.receiver_count(), 9u);
+  // Silent past expiry_s (300 s): forgotten; and refused by the allow-list, not counted.
+  EXPECT_EQ(st.expire(t0 + 400 * kS), 9u);
+  EXPECT_EQ(st.receiver_count(), 0u);
+  WebState only(vlp::paper_darkroom(), l, vlp::svc::IdFilter({"rx-lab"}));
+  EXPECT_FALSE(only.on_fix(fix("rx-other"), kS));
+  EXPECT_STREQ(only.refusal(), "not_allowed");
+}
+
+TEST(WebState, ExpiredReceiversLeaveTheUpdate) {
+  vlp::web::WebLimits l;
+  l.expiry_s = 5.0;
+  WebState st(vlp::paper_darkroom(), l);
+  ASSERT_TRUE(st.on_fix(fix("gone"), kS));
+  ASSERT_TRUE(st.on_fix(fix("here"), kS));
+  ASSERT_TRUE(st.on_track(track("here", 1, 1), 5 * kS));
+  EXPECT_EQ(st.expire(5 * kS), 0u);
+  EXPECT_EQ(st.expire(7 * kS), 1u);
+  Cursor c;
+  const json u = st.update(7 * kS, c);
+  EXPECT_EQ(find_rx(u, "gone"), nullptr);
+  EXPECT_NE(find_rx(u, "here"), nullptr);
 }
 
 TEST(WebState, EventsAreAsciiJsonWhateverTheIdsBytes) {

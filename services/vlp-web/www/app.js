@@ -29,6 +29,15 @@ function receiverOf(id) {
 }
 
 function applyState(s) {
+  // Every state event lists all receivers: one it no longer lists was forgotten
+  // (receiver_expiry_s) or displaced, and goes from the page too.
+  const listed = new Set(s.receivers.map((rx) => rx.id));
+  for (const id of view.receivers.keys()) {
+    if (!listed.has(id)) {
+      view.receivers.delete(id);
+      delete view.noise[id];
+    }
+  }
   for (const rx of s.receivers) {
     const r = receiverOf(rx.id);
     r.latest = rx;
@@ -124,6 +133,7 @@ function cells(tr, n) {
 
 function drawTable() {
   const body = document.querySelector('#receivers tbody');
+  for (const row of Array.from(body.children)) if (!view.receivers.has(row.dataset.receiver)) row.remove();
   for (const [id, r] of view.receivers) {
     let tr = Array.from(body.children).find((row) => row.dataset.receiver === id);
     if (!tr) {
