@@ -6,7 +6,9 @@
 //          at --rate per second
 //   flood: one id (--id) at --rate per second
 // --topic samples (SampleBlock, 330 samples at 33 kHz), rss (RssFrame, the paper
-// darkroom's LED ids) or both; --seconds of it, then it prints what it sent and exits.
+// darkroom's LED ids), both (samples and rss), or outputs (Fix and TrackState, what
+// vlp-track publishes: for `vlp monitor` and vlp-web); --seconds of it, then it prints
+// what it sent and exits.
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -42,7 +44,8 @@ int main(int argc, char** argv) {
   double seconds = 8.0, rate = 0.0;
   int domain = -1;
   app.add_option("mode", mode, "churn or flood")->check(CLI::IsMember({"churn", "flood"}));
-  app.add_option("--topic", topic, "samples, rss or both")->check(CLI::IsMember({"samples", "rss", "both"}));
+  app.add_option("--topic", topic, "samples, rss, both or outputs")
+      ->check(CLI::IsMember({"samples", "rss", "both", "outputs"}));
   app.add_option("--id", id, "the id of flood");
   app.add_option("--prefix", prefix, "the ids of churn: prefix + counter");
   app.add_option("--seconds", seconds, "how long");
@@ -53,7 +56,10 @@ int main(int argc, char** argv) {
   Participant p(domain < 0 ? DDS_DOMAIN_DEFAULT : static_cast<dds_domainid_t>(domain));
   Writer<vlp_SampleBlock> samples(p, hostile_qos(TopicKind::samples));
   Writer<vlp_RssFrame> rss(p, hostile_qos(TopicKind::rss));
-  const bool do_samples = topic != "rss", do_rss = topic != "samples";
+  Writer<vlp_Fix> fix(p, hostile_qos(TopicKind::fix));
+  Writer<vlp_TrackState> track(p, hostile_qos(TopicKind::track));
+  const bool do_outputs = topic == "outputs";
+  const bool do_samples = topic == "samples" || topic == "both", do_rss = topic == "rss" || topic == "both";
   std::this_thread::sleep_for(std::chrono::seconds(1));  // discovery
 
   std::vector<std::uint16_t> adc(330);
@@ -98,6 +104,23 @@ int main(int argc, char** argv) {
       f.leds._length = f.leds._maximum = 5;
       f.leds._release = false;
       rss.write(f) ? ++sent : ++refused;
+    }
+    if (do_outputs) {
+      vlp_Fix f{};
+      set_string(f.receiver_id, rx);
+      f.time_ns = f.source_time_ns = now;
+      f.x_m = 1.0;
+      f.y_m = 1.0;
+      f.hdop = 1.0;
+      set_string(f.status, "ok");
+      fix.write(f) ? ++sent : ++refused;
+      vlp_TrackState t{};
+      set_string(t.receiver_id, rx);
+      t.time_ns = t.source_time_ns = now;
+      t.x_m = 1.0;
+      t.y_m = 1.0;
+      set_string(t.status, "ok");
+      track.write(t) ? ++sent : ++refused;
     }
     if (rate > 0) {
       next += period;

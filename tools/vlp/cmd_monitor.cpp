@@ -15,6 +15,14 @@
 // Both statistics skip each receiver's first --warmup-s seconds of tracks (counted from
 // its first track's arrival): the EKF starts from a C_R-weighted fix before vlp-allan's
 // estimates arrive, and DDS discovery can deliver a backlog at match time.
+//
+// Any peer can publish under ids it invents (issue 9): the receivers are a ReceiverTable
+// (vlp/svc/receivers.hpp) like the services', at most --max-receivers besides the ones
+// --receiver names, forgotten after --expiry-s of silence, new ids admitted at a limited
+// rate and displacing only receivers that have produced few fixes and tracks. The
+// summary counts what was refused and removed, and keeps the row of an established
+// receiver that expired (as many as --max-receivers), so a run's honest receivers stay
+// in it.
 #include <signal.h>
 #include <time.h>
 #include <unistd.h>
@@ -49,7 +57,14 @@ struct MonitorOptions {
   bool json = false;
   std::string live = "auto";  // auto: when stdout is a terminal
   int domain = -1;
+  std::vector<std::string> receivers;  // allow-list (IdFilter); empty: all
+  std::size_t max_receivers = 64;
+  double expiry_s = 300.0;
 };
+
+double monotonic_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 std::int64_t realtime_ns() {
   timespec ts{};
@@ -165,10 +180,18 @@ void trim(std::deque<std::int64_t>& q, std::int64_t now_ns) {
 
 class Monitor {
  public:
-  explicit Monitor(const MonitorOptions& o) : o_(o) {}
+  explicit Monitor(const MonitorOptions& o)
+      : o_(o), receivers_(limits(o), vlp::svc::IdFilter(o.receivers), [this](const std::string& id, Entry& e, const char* why) {
+          removed(id, e, why);
+        }) {}
+
+  // Forgets the receivers silent for --expiry-s.
+  void expire() { receivers_.expire(monotonic_s()); }
 
   void on_truth(const vlp_Truth& s) {
-    Receiver& r = rx(s.receiver_id);
+    Entry* e = rx(s.receiver_id);
+    if (!e) return;
+    Receiver& r = e->state;
     const TruthSample t{s.time_ns, s.x_m, s.y_m};
     // Best-effort samples may come out of order: insert in place.
     const auto it = std::upper_bound(r.truth.begin(), r.truth.end(), t.t_ns,
@@ -180,11 +203,16 @@ class Monitor {
   }
 
   void on_fix(const vlp_Fix& s, std::int64_t now_ns) {
-    Receiver& r = rx(s.receiver_id);
+    Entry* e = rx(s.receiver_id);
+    if (!e) return;
+    Receiver& r = e->state;
     ++r.fixes;
     r.last_fix_status = get_string(s.status);
     const bool ok = r.last_fix_status == "ok" || r.last_fix_status == "outliers_dropped";
-    if (ok) ++r.fixes_ok;
+    if (ok) {
+      ++r.fixes_ok;
+      receivers_.good(*e);
+    }
     if (std::isfinite(s.hdop)) r.last_hdop = s.hdop;
     if (r.first_fix_arrival_ns == 0) r.first_fix_arrival_ns = now_ns;
     r.last_fix_arrival_ns = now_ns;
@@ -196,10 +224,15 @@ class Monitor {
   }
 
   void on_track(const vlp_TrackState& s, std::int64_t now_ns) {
-    Receiver& r = rx(s.receiver_id);
+    Entry* e = rx(s.receiver_id);
+    if (!e) return;
+    Receiver& r = e->state;
     ++r.tracks;
     r.last_track_status = get_string(s.status);
-    if (r.last_track_status == "ok") ++r.tracks_ok;
+    if (r.last_track_status == "ok") {
+      ++r.tracks_ok;
+      receivers_.good(*e);
+    }
     r.last_x = s.x_m;
     r.last_y = s.y_m;
     if (r.first_track_arrival_ns == 0) r.first_track_arrival_ns = now_ns;
@@ -214,13 +247,17 @@ class Monitor {
   }
 
   void on_noise(const vlp_NoiseEstimate& s) {
-    Receiver& r = rx(s.receiver_id);
+    Entry* e = rx(s.receiver_id);
+    if (!e) return;
+    Receiver& r = e->state;
     if (s.ok && std::isfinite(s.sigma)) r.sigma[vlp::svc::printable(get_string(s.led_id), vlp::svc::kMaxIdLength)] = s.sigma;
     if (std::isfinite(s.rate_hz)) r.rss_rate_hz = s.rate_hz;
   }
 
   void on_status(const vlp_AcquireStatus& s) {
-    Receiver& r = rx(s.receiver_id);
+    Entry* e = rx(s.receiver_id);
+    if (!e) return;
+    Receiver& r = e->state;
     r.have_status = true;
     r.connected = s.connected;
     r.frames_ok = s.frames_ok;
@@ -240,7 +277,8 @@ class Monitor {
                   receivers_.size());
     out += line;
     out += mv::header();
-    for (auto& [id, r] : receivers_) {
+    receivers_.for_each([&](const std::string& id, Entry& e) {
+      Receiver& r = e.state;
       trim(r.recent_fixes, now_ns);
       trim(r.recent_tracks, now_ns);
       mv::Row row;
@@ -256,7 +294,7 @@ class Monitor {
       row.mark = mark(r, now_ns);
       row.sigma = r.sigma;
       out += mv::format_row(row);
-    }
+    });
     std::fputs(out.c_str(), stdout);
     std::fflush(stdout);
   }
@@ -265,53 +303,67 @@ class Monitor {
     return vlp::tool::monitor::mark(r.have_status, r.connected, r.last_fix_arrival_ns, now_ns, o_.stale_s);
   }
 
+  // The summary of one receiver.
+  json row(const Receiver& r, std::int64_t now_ns) const {
+    json sigma = json::object();
+    for (const auto& [led, v] : r.sigma) sigma[led] = v;
+    return {{"fixes", r.fixes},
+            {"fixes_ok", r.fixes_ok},
+            {"tracks", r.tracks},
+            {"tracks_ok", r.tracks_ok},
+            {"scored_tracks", r.scored_tracks.n},
+            {"errors_scored", r.errors.size()},
+            {"track_rate_hz", num(r.scored_tracks.hz())},
+            {"fix_rate_hz", num(r.scored_fixes.hz())},
+            {"rss_rate_hz", num(r.rss_rate_hz)},
+            {"mean_error_m", num(mean(r.errors))},
+            {"p95_error_m", num(quantile(r.errors, 0.95))},
+            {"fix_mean_error_m", num(mean(r.fix_errors))},
+            {"fix_p95_error_m", num(quantile(r.fix_errors, 0.95))},
+            {"max_error_m",
+             num(r.errors.empty() ? std::nan("") : *std::max_element(r.errors.begin(), r.errors.end()))},
+            {"latency_ms_p50", num(quantile(r.latencies_ms, 0.5))},
+            {"latency_ms_p99", num(quantile(r.latencies_ms, 0.99))},
+            {"last_x_m", num(r.last_x)},
+            {"last_y_m", num(r.last_y)},
+            {"last_hdop", num(r.last_hdop)},
+            {"last_track_status", r.last_track_status},
+            {"last_fix_status", r.last_fix_status},
+            {"noise_sigma", sigma},
+            {"connected", r.connected},
+            {"mark", vlp::tool::monitor::to_string(mark(r, now_ns))},
+            {"frames_ok", r.frames_ok},
+            {"frames_lost", r.frames_lost},
+            {"crc_errors", r.crc_errors},
+            {"reopen_count", r.reopen_count},
+            {"expired", false}};
+  }
+
   json summary(double elapsed_s) const {
     const std::int64_t now_ns = realtime_ns();
     json per = json::object();
     std::vector<double> errors, latencies;
     std::size_t fixes = 0, tracks = 0;
     std::uint64_t lost = 0;
-    for (const auto& [id, r] : receivers_) {
+    const auto add = [&](const Receiver& r) {
       errors.insert(errors.end(), r.errors.begin(), r.errors.end());
       latencies.insert(latencies.end(), r.latencies_ms.begin(), r.latencies_ms.end());
       fixes += r.fixes;
       tracks += r.tracks;
       lost += r.frames_lost;
-      json sigma = json::object();
-      for (const auto& [led, s] : r.sigma) sigma[led] = s;
-      per[id] = {{"fixes", r.fixes},
-                 {"fixes_ok", r.fixes_ok},
-                 {"tracks", r.tracks},
-                 {"tracks_ok", r.tracks_ok},
-                 {"scored_tracks", r.scored_tracks.n},
-                 {"errors_scored", r.errors.size()},
-                 {"track_rate_hz", num(r.scored_tracks.hz())},
-                 {"fix_rate_hz", num(r.scored_fixes.hz())},
-                 {"rss_rate_hz", num(r.rss_rate_hz)},
-                 {"mean_error_m", num(mean(r.errors))},
-                 {"p95_error_m", num(quantile(r.errors, 0.95))},
-                 {"fix_mean_error_m", num(mean(r.fix_errors))},
-                 {"fix_p95_error_m", num(quantile(r.fix_errors, 0.95))},
-                 {"max_error_m", num(r.errors.empty() ? std::nan("")
-                                                      : *std::max_element(r.errors.begin(), r.errors.end()))},
-                 {"latency_ms_p50", num(quantile(r.latencies_ms, 0.5))},
-                 {"latency_ms_p99", num(quantile(r.latencies_ms, 0.99))},
-                 {"last_x_m", num(r.last_x)},
-                 {"last_y_m", num(r.last_y)},
-                 {"last_hdop", num(r.last_hdop)},
-                 {"last_track_status", r.last_track_status},
-                 {"last_fix_status", r.last_fix_status},
-                 {"noise_sigma", sigma},
-                 {"connected", r.connected},
-                 {"mark", vlp::tool::monitor::to_string(mark(r, now_ns))},
-                 {"frames_ok", r.frames_ok},
-                 {"frames_lost", r.frames_lost},
-                 {"crc_errors", r.crc_errors},
-                 {"reopen_count", r.reopen_count}};
+    };
+    // An expired receiver that came back is shown as it is now; its totals still count.
+    for (const auto& [id, g] : gone_) {
+      add(g.stats);
+      per[id] = g.row;
     }
+    receivers_.for_each([&](const std::string& id, const Entry& e) {
+      add(e.state);
+      per[id] = row(e.state, now_ns);
+    });
     return {{"seconds", elapsed_s},
             {"warmup_s", o_.warmup_s},
-            {"receivers", receivers_.size()},
+            {"receivers", per.size()},
             {"fixes", fixes},
             {"tracks", tracks},
             {"errors_scored", errors.size()},
@@ -322,6 +374,14 @@ class Monitor {
             {"latency_ms_max",
              num(latencies.empty() ? std::nan("") : *std::max_element(latencies.begin(), latencies.end()))},
             {"frames_lost", lost},
+            {"admission", {{"max_receivers", o_.max_receivers},
+                           {"expiry_s", o_.expiry_s},
+                           {"allowed", receivers_.filter().describe()},
+                           {"new_id_limited", refused_busy_},
+                           {"too_many_receivers", refused_full_},
+                           {"not_allowed", refused_filter_},
+                           {"displaced", displaced_},
+                           {"expired", expired_}}},
             {"per_receiver", per}};
   }
 
@@ -359,15 +419,95 @@ class Monitor {
   static std::string jfmt(const json& v, const char* f) {
     return v.is_number() ? fmt(v.get<double>(), f) : "-";
   }
-  template <std::size_t N>
-  Receiver& rx(const char (&id)[N]) {
-    // Ids are whatever a peer sent: printable ASCII from here on (valid UTF-8 in the JSON,
-    // no control characters or escape sequences in the table).
-    return receivers_[vlp::svc::printable(get_string(id), vlp::svc::kMaxIdLength)];
+  using Table = vlp::svc::ReceiverTable<Receiver>;
+  using Entry = Table::Entry;
+
+  static vlp::svc::ReceiverLimits limits(const MonitorOptions& o) {
+    vlp::svc::ReceiverLimits l;
+    l.max_receivers = o.max_receivers;
+    l.expiry_s = o.expiry_s;
+    return l;
   }
 
+  template <std::size_t N>
+  Entry* rx(const char (&id)[N]) {
+    // Ids are whatever a peer sent: printable ASCII from here on (valid UTF-8 in the JSON,
+    // no control characters or escape sequences in the table).
+    Table::Refusal why{};
+    Entry* e = receivers_.admit(vlp::svc::printable(get_string(id), vlp::svc::kMaxIdLength), monotonic_s(), &why);
+    refused_busy_ += why == Table::Refusal::busy;
+    refused_full_ += why == Table::Refusal::full;
+    refused_filter_ += why == Table::Refusal::not_allowed;
+    return e;
+  }
+
+  // An established receiver that expires keeps its row (and its totals), at most
+  // max_receivers of them, the oldest going first.
+  void removed(const std::string& id, Entry& e, const char* why) {
+    if (std::string_view(why) != "expired") {
+      ++displaced_;
+      return;
+    }
+    ++expired_;
+    if (!receivers_.established(e)) return;
+    Receiver stats;  // the totals only, not the samples behind the statistics
+    stats.fixes = e.state.fixes;
+    stats.tracks = e.state.tracks;
+    stats.frames_lost = e.state.frames_lost;
+    stats.errors = e.state.errors;
+    stats.latencies_ms = e.state.latencies_ms;
+    json r = row(e.state, realtime_ns());
+    r["expired"] = true;
+    if (gone_.erase(id) == 0 && gone_.size() >= o_.max_receivers) {
+      gone_.erase(gone_order_.front());
+      gone_order_.pop_front();
+    }
+    std::erase(gone_order_, id);
+    gone_order_.push_back(id);
+    gone_.emplace(id, Gone{std::move(r), std::move(stats)});
+  }
+
+  struct Gone {
+    json row;
+    Receiver stats;
+  };
+
   const MonitorOptions& o_;
-  std::map<std::string, Receiver> receivers_;
+  Table receivers_;
+  std::map<std::string, Gone> gone_;
+  std::deque<std::string> gone_order_;  // of gone_, oldest first
+  std::uint64_t refused_busy_ = 0, refused_full_ = 0, refused_filter_ = 0, displaced_ = 0, expired_ = 0;
+};
+
+// A reader and its condition on the wait set. Renewed, with a new condition, when it
+// has taken samples of kReaderInstanceBudget instances (dds.hpp): a peer's fresh ids
+// never unregistered would otherwise grow its cache without bound, as in the services.
+template <class T>
+class Watched {
+ public:
+  Watched(vlp::svc::Participant& p, vlp::svc::WaitSet& ws, dds_attach_t tag) : reader_(p), ws_(ws), tag_(tag) {
+    attach();
+  }
+  template <class F>
+  void take(F f) {
+    reader_.take_each(f);
+    if (!reader_.renewal_due()) return;
+    ws_.detach(cond_->get());
+    cond_.reset();
+    reader_.renew();
+    attach();
+  }
+  std::uint64_t renewals() const { return reader_.renewals(); }
+
+ private:
+  void attach() {
+    cond_.emplace(reader_.get());
+    ws_.attach(cond_->get(), tag_);
+  }
+  vlp::svc::Reader<T> reader_;
+  vlp::svc::WaitSet& ws_;
+  dds_attach_t tag_;
+  std::optional<vlp::svc::ReadCondition> cond_;
 };
 
 int run(const MonitorOptions& o) {
@@ -382,24 +522,18 @@ int run(const MonitorOptions& o) {
   const bool live = o.live == "always" || (o.live == "auto" && isatty(STDOUT_FILENO));
   const bool redraw = live && isatty(STDOUT_FILENO);
   Participant p(o.domain < 0 ? DDS_DOMAIN_DEFAULT : static_cast<dds_domainid_t>(o.domain));
-  Reader<vlp_Truth> truth(p);
-  Reader<vlp_Fix> fix(p);
-  Reader<vlp_TrackState> track(p);
-  Reader<vlp_NoiseEstimate> noise(p);
-  Reader<vlp_AcquireStatus> status(p);
-  ReadCondition c_truth(truth.get()), c_fix(fix.get()), c_track(track.get()),
-      c_noise(noise.get()), c_status(status.get());
   WaitSet ws(p);
-  ws.attach(c_truth.get(), 0);
-  ws.attach(c_fix.get(), 1);
-  ws.attach(c_track.get(), 2);
-  ws.attach(c_noise.get(), 3);
-  ws.attach(c_status.get(), 4);
+  Watched<vlp_Truth> truth(p, ws, 0);
+  Watched<vlp_Fix> fix(p, ws, 1);
+  Watched<vlp_TrackState> track(p, ws, 2);
+  Watched<vlp_NoiseEstimate> noise(p, ws, 3);
+  Watched<vlp_AcquireStatus> status(p, ws, 4);
 
   Monitor m(o);
   using clock = std::chrono::steady_clock;
   const auto start = clock::now();
   auto next_show = start + std::chrono::seconds(1);
+  auto next_expiry = start + std::chrono::seconds(1);
   const auto elapsed_s = [&] { return std::chrono::duration<double>(clock::now() - start).count(); };
   for (;;) {
     const timespec zero{0, 0};
@@ -408,18 +542,24 @@ int run(const MonitorOptions& o) {
     // Short waits: signals are polled, and the display keeps its one-second beat.
     ws.wait(std::chrono::milliseconds(100));
     // Truth first: a track is scored against truth that arrived before it.
-    truth.take_each([&](const vlp_Truth& s, const dds_sample_info_t&) { m.on_truth(s); });
-    status.take_each([&](const vlp_AcquireStatus& s, const dds_sample_info_t&) { m.on_status(s); });
-    noise.take_each([&](const vlp_NoiseEstimate& s, const dds_sample_info_t&) { m.on_noise(s); });
-    fix.take_each([&](const vlp_Fix& s, const dds_sample_info_t&) { m.on_fix(s, realtime_ns()); });
-    track.take_each(
+    truth.take([&](const vlp_Truth& s, const dds_sample_info_t&) { m.on_truth(s); });
+    status.take([&](const vlp_AcquireStatus& s, const dds_sample_info_t&) { m.on_status(s); });
+    noise.take([&](const vlp_NoiseEstimate& s, const dds_sample_info_t&) { m.on_noise(s); });
+    fix.take([&](const vlp_Fix& s, const dds_sample_info_t&) { m.on_fix(s, realtime_ns()); });
+    track.take(
         [&](const vlp_TrackState& s, const dds_sample_info_t&) { m.on_track(s, realtime_ns()); });
+    if (clock::now() >= next_expiry) {
+      m.expire();
+      next_expiry += std::chrono::seconds(1);
+    }
     if (live && clock::now() >= next_show) {
       m.show(elapsed_s(), redraw, realtime_ns());
       next_show += std::chrono::seconds(1);
     }
   }
-  const json s = m.summary(elapsed_s());
+  json s = m.summary(elapsed_s());
+  s["admission"]["reader_renewals"] =
+      truth.renewals() + fix.renewals() + track.renewals() + noise.renewals() + status.renewals();
   m.print_summary(s);
   // Ids are not checked for UTF-8 on the wire: invalid bytes become U+FFFD.
   if (o.json) std::cout << s.dump(-1, ' ', false, json::error_handler_t::replace) << '\n' << std::flush;
@@ -447,6 +587,18 @@ const vlp::tool::Registrar reg{
           ->check(CLI::IsMember({"auto", "always", "never"}))
           ->capture_default_str();
       app.add_option("--domain", o->domain, "DDS domain id; -1: the one of $CYCLONEDDS_URI")
+          ->capture_default_str();
+      app.add_option("--receiver", o->receivers,
+                     "watch only these receivers: exact ids (always admitted) or fnmatch patterns "
+                     "(repeatable; default all)");
+      app.add_option("--max-receivers", o->max_receivers,
+                     "receivers watched at most besides the --receiver ids (a new id displaces only "
+                     "one with few fixes and tracks; bounds memory)")
+          ->check(CLI::Range(std::size_t{1}, std::size_t{100000}))
+          ->capture_default_str();
+      app.add_option("--expiry-s", o->expiry_s,
+                     "a receiver silent this long is forgotten (its summary row is kept if it was established)")
+          ->check(CLI::PositiveNumber)
           ->capture_default_str();
       return [o]() { return run(*o); };
     }};
