@@ -2,9 +2,10 @@
 // DDS on loopback (domains 160-164): vlp-demod, vlp-allan and vlp-track run as child
 // processes beside hostile_publisher (fresh ids, one id flooding) and an honest receiver
 // publishing from here.
-//   FreshIdFlood: 8 s of fresh ids on samples and rss leave every service under 120 MB
-//     and do not stall a receiver publishing meanwhile; an honest receiver joining afterwards gets RSS frames and fixes at its full rate,
-//     also after vlp-allan restarts on the state it kept.
+//   FreshIdFlood: 8 s of fresh ids on samples and rss leave every service under 120 MB;
+//     a receiver joining during them gets a fix for every frame after its first two; an
+//     honest receiver joining afterwards gets RSS frames and fixes at its full rate, also
+//     after vlp-allan restarts on the state it kept.
 //   OneIdFlood: one id at 3400 frames/s for 20 s costs the honest receiver no frame, its
 //     latency p99 stays within 2x of the quiet run and its noise estimates within their
 //     confidence interval.
@@ -290,10 +291,17 @@ TEST(Hardening, FreshIdFloodLeavesMemoryBoundedAndLetsAnHonestReceiverIn) {
       const pid_t pids[3] = {demod->pid(), allan->pid(), track->pid()};
       for (int i = 0; i < 3; ++i) peak[i] = std::max(peak[i], rss_mb(pids[i]));
     }
+    // rx-during joined during the flood: refused as busy like the flood's ids, it is
+    // admitted at its third frame (ReceiverTable: an id that keeps knocking), and from
+    // then on every frame gets a fix (vlp-track holds a new id's first outputs and
+    // publishes them with its second good frame), also across the readers' renewals.
     const auto [sent_d, fixed_d] = during.fixed_since(t_during);
-    std::printf("during the flood: %zu of %zu frames of rx-during got a fix\n", fixed_d, sent_d);
+    const auto [sent_late, fixed_late] = during.fixed_since(t_during + 1'000'000'000);
+    std::printf("during the flood: %zu of %zu frames of rx-during got a fix, %zu of %zu after its first second\n",
+                fixed_d, sent_d, fixed_late, sent_late);
     EXPECT_GE(sent_d, 40u);
-    EXPECT_GE(fixed_d, sent_d / 2) << "frames of a receiver of ours stalled by the flood";
+    EXPECT_GE(fixed_d + 2, sent_d) << "frames of a receiver of ours lost during the flood";
+    EXPECT_EQ(fixed_late, sent_late) << "frames of a receiver of ours lost during the flood";
     std::printf("%s\npeak RSS during the flood: vlp-demod %.1f MB, vlp-allan %.1f MB, vlp-track %.1f MB\n",
                 churn.log().c_str(), peak[0], peak[1], peak[2]);
     EXPECT_LT(peak[0], 120.0) << "vlp-demod";

@@ -8,9 +8,13 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <deque>
+#include <set>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <unordered_set>
+#include <utility>
 #include <vector>
 
 #include "vlp/svc/qos.hpp"
@@ -111,8 +115,10 @@ class Writer {
   Entity writer_;
 };
 
-// Instances (receivers) a Reader<T> takes samples of before it renews itself.
+// Instances (receivers) a Reader<T> takes samples of before it renews itself, and how
+// long the renewed reader is kept beside the new one (Reader::renew).
 constexpr std::size_t kReaderInstanceBudget = 4096;
+constexpr std::chrono::milliseconds kRenewalOverlap{250};
 
 template <class T>
 class Reader {
@@ -132,12 +138,21 @@ class Reader {
   // reader is due for renewal: a new reader entity, which starts without them. Readers of
   // the pipeline's own receivers see far fewer.
   bool renewal_due() const { return seen_.size() > kReaderInstanceBudget; }
-  // Replaces the reader entity (its conditions go with the old one; make new ones).
+  // Replaces the reader entity (its conditions go with the old one; make new ones). The
+  // old one is kept, and taken from by take_each, for kRenewalOverlap or a budget of
+  // samples: until the remote writers have matched the new one, their samples reach only
+  // the old one, and deleting it at once lost them (a receiver of ours lost a frame every
+  // few renewals under a flood of fresh ids). A sample that reaches both, or reaches the
+  // new one again after the old one passed it on, is passed on once: the writes of the
+  // last kRenewalOverlap are remembered (writer, instance, source timestamp) from the
+  // first renewal on.
   void renew() {
     seen_.clear();
-    reader_ = Entity();
+    retiring_ = std::move(reader_);
+    retiring_taken_ = 0;
     reader_ = Entity(check(dds_create_reader(participant_, topic_.get(), qos_.get(), nullptr),
                            "dds_create_reader"));
+    renewed_at_ = std::chrono::steady_clock::now();
     ++renewals_;
   }
   std::uint64_t renewals() const { return renewals_; }
@@ -147,23 +162,23 @@ class Reader {
   // Returns the number of valid samples.
   template <class F>
   std::size_t take_each(F&& f) {
-    constexpr std::uint32_t batch = 32;
     std::size_t valid = 0;
-    for (;;) {
-      void* buf[batch] = {};
-      dds_sample_info_t info[batch];
-      const dds_return_t n = check(dds_take(reader_.get(), buf, info, batch, batch), "dds_take");
-      if (n == 0) break;
-      const Loan loan{reader_.get(), buf, n};
-      for (dds_return_t i = 0; i < n; ++i) {
-        if (seen_.size() <= kReaderInstanceBudget) seen_.insert(info[i].instance_handle);
-        if (!info[i].valid_data) continue;
-        ++valid;
-        count_for_status(*static_cast<const T*>(buf[i]), false);
-        f(*static_cast<const T*>(buf[i]), info[i]);
-      }
-      if (n < static_cast<dds_return_t>(batch)) break;
+    if (retiring_) {
+      const std::size_t n = take_from(retiring_.get(), f, false);
+      retiring_taken_ += n;
+      valid += n;
     }
+    valid += take_from(reader_.get(), f, true);
+    if (renewals_ == 0) return valid;
+    const auto now = std::chrono::steady_clock::now();
+    while (!recent_order_.empty() && now - recent_order_.front().first > kRenewalOverlap) {
+      recent_.erase(recent_order_.front().second);
+      recent_order_.pop_front();
+    }
+    // Also once the old reader has taken a budget's worth again: under a flood of fresh
+    // ids it then holds at most twice the budget's instances, not the flood's 250 ms.
+    if (retiring_ && (now - renewed_at_ > kRenewalOverlap || retiring_taken_ > kReaderInstanceBudget))
+      retiring_ = Entity();
     return valid;
   }
 
@@ -181,6 +196,33 @@ class Reader {
     dds_return_t n;
     ~Loan() { dds_return_loan(reader, buf, n); }
   };
+  // current: the instances count towards the budget of this reader.
+  template <class F>
+  std::size_t take_from(dds_entity_t reader, F& f, bool current) {
+    constexpr std::uint32_t batch = 32;
+    std::size_t valid = 0;
+    for (;;) {
+      void* buf[batch] = {};
+      dds_sample_info_t info[batch];
+      const dds_return_t n = check(dds_take(reader, buf, info, batch, batch), "dds_take");
+      if (n == 0) break;
+      const Loan loan{reader, buf, n};
+      for (dds_return_t i = 0; i < n; ++i) {
+        if (current && seen_.size() <= kReaderInstanceBudget) seen_.insert(info[i].instance_handle);
+        if (!info[i].valid_data) continue;
+        if (renewals_ > 0) {
+          const WriteKey key{info[i].publication_handle, info[i].instance_handle, info[i].source_timestamp};
+          if (!recent_.insert(key).second) continue;
+          recent_order_.emplace_back(std::chrono::steady_clock::now(), key);
+        }
+        ++valid;
+        count_for_status(*static_cast<const T*>(buf[i]), false);
+        f(*static_cast<const T*>(buf[i]), info[i]);
+      }
+      if (n < static_cast<dds_return_t>(batch)) break;
+    }
+    return valid;
+  }
   static Qos copy(const Qos& q) {
     Qos c;
     check(dds_copy_qos(c.get(), q.get()), "dds_copy_qos");
@@ -192,6 +234,14 @@ class Reader {
   Entity reader_;
   std::unordered_set<dds_instance_handle_t> seen_;  // distinct instances taken since renewal
   std::uint64_t renewals_ = 0;
+  // The reader before the last renewal while it overlaps the new one, and the writes
+  // passed on within the last kRenewalOverlap (after a first renewal).
+  using WriteKey = std::tuple<dds_instance_handle_t, dds_instance_handle_t, dds_time_t>;
+  Entity retiring_;
+  std::size_t retiring_taken_ = 0;  // samples taken from it since the renewal
+  std::chrono::steady_clock::time_point renewed_at_{};
+  std::set<WriteKey> recent_;
+  std::deque<std::pair<std::chrono::steady_clock::time_point, WriteKey>> recent_order_;
 };
 
 // Triggers while the reader holds samples in any state: take them all in the handler.
