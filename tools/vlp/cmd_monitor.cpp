@@ -205,6 +205,7 @@ class Monitor {
     const bool scored = now_ns - r.first_fix_arrival_ns >= warmup_ns();
     if (scored) r.scored_fixes.add(now_ns);
     r.recent_fixes.push_back(now_ns);
+    trim(r.recent_fixes, now_ns);  // also without the live table, which trims it too
     if (ok && std::isfinite(s.x_m) && std::isfinite(s.y_m))
       r.add_pending({s.source_time_ns, s.x_m, s.y_m, scored, true});
   }
@@ -229,6 +230,7 @@ class Monitor {
       r.latencies_ms.add(r.last_latency_ms);
     }
     r.recent_tracks.push_back(now_ns);
+    trim(r.recent_tracks, now_ns);
     if (std::isfinite(s.x_m) && std::isfinite(s.y_m))
       r.add_pending({s.source_time_ns, s.x_m, s.y_m, scored, false});
   }
