@@ -17,6 +17,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,7 @@
 #include "ros2_bridge.hpp"
 #include "vlp/config_error.hpp"
 #include "vlp/map.hpp"
+#include "vlp/svc/receiver_config.hpp"
 #include "vlp/svc/receivers.hpp"
 #include "vlp/svc/service.hpp"
 
@@ -43,7 +45,13 @@ struct Ros2Config {
   double z_sigma_m = 0.01;             // receiver height uncertainty when z is not solved
   double unobserved_variance = 1e6;    // variance of what is never observed
   double max_blocking_ms = 10.0;       // longest a slow ROS reader may hold a write
+  // Admission and expiry as in every service (receivers.hpp): a peer that publishes
+  // tracks under fresh ids fills only probation slots and is forgotten, never locks out
+  // a receiver that has been publishing good tracks.
   std::size_t max_receivers = 64;
+  double receiver_expiry_s = 300.0;     // silence after which a receiver's topics are deleted
+  std::uint64_t probation_frames = 50;  // ok tracks before a receiver is established
+  double new_receivers_per_s = 20.0;    // admissions of new ids per second
 
   void validate() const {
     const char* s = "Ros2Config";
@@ -60,7 +68,20 @@ struct Ros2Config {
       throw ConfigError(s, 0, "unobserved_variance", "must be finite and > 0");
     if (!(std::isfinite(max_blocking_ms) && max_blocking_ms >= 0.0))
       throw ConfigError(s, 0, "max_blocking_ms", "must be finite and >= 0");
-    if (max_receivers == 0) throw ConfigError(s, 0, "max_receivers", "must be > 0");
+    if (max_receivers == 0 || max_receivers > 1024) throw ConfigError(s, 0, "max_receivers", "must be 1..1024");
+    if (!(std::isfinite(receiver_expiry_s) && receiver_expiry_s > 0.0))
+      throw ConfigError(s, 0, "receiver_expiry_s", "must be finite and > 0");
+    if (!(std::isfinite(new_receivers_per_s) && new_receivers_per_s > 0.0))
+      throw ConfigError(s, 0, "new_receivers_per_s", "must be finite and > 0");
+  }
+
+  vlp::svc::ReceiverLimits limits() const {
+    vlp::svc::ReceiverLimits l;
+    l.max_receivers = max_receivers;
+    l.expiry_s = receiver_expiry_s;
+    l.probation_frames = probation_frames;
+    l.new_per_s = new_receivers_per_s;
+    return l;
   }
 };
 
@@ -71,7 +92,11 @@ class Ros2Bridge {
         cfg_(cfg),
         frame_id_(map.frame_id),
         height_m_(map.receiver.height_m),
-        wanted_(cfg.receivers) {
+        table_(cfg.limits(), vlp::svc::IdFilter(cfg.receivers), [this](const std::string& id, Entry& e, const char* why) {
+          if (!e.state) return;
+          by_name_.erase(e.state->ros_name);
+          spdlog::info("receiver {}: {}, its topics deleted", id, why);
+        }) {
     if (cfg.ros_domain >= 0 && cfg.ros_domain != svc.common().domain)
       own_participant_ = std::make_unique<vlp::svc::Participant>(static_cast<dds_domainid_t>(cfg.ros_domain));
     qos_ = vlp::svc::ros2_default_qos();
@@ -80,12 +105,15 @@ class Ros2Bridge {
     spdlog::info("map {}: frame_id '{}'; topics rt/{}{}<receiver>/{{pose,odom}}{}; receivers: {}", cfg.map_path,
                  frame_id_, cfg.ros_namespace, cfg.ros_namespace.empty() ? "" : "/",
                  cfg.ros_domain >= 0 ? fmt::format(" on domain {}", cfg.ros_domain) : std::string(),
-                 wanted_.describe());
+                 table_.filter().describe());
   }
 
+  void expire() { table_.expire(vlp::svc::monotonic_s()); }
+
   void on_fix(const vlp_Fix& f) {
-    Receiver* r = receiver(std::string(vlp::svc::get_string(f.receiver_id)));
-    if (!r) return;
+    Entry* e = receiver(std::string(vlp::svc::get_string(f.receiver_id)));
+    if (!e) return;
+    Receiver* r = e->state.get();
     // A solved height (3-D mode) has a variance; in 2-D the fix's z is the map's
     // nominal height with variance 0, which is not a measurement.
     if (std::isfinite(f.z_m) && std::isfinite(f.covariance[8]) && f.covariance[8] > 0.0) {
@@ -97,8 +125,9 @@ class Ros2Bridge {
   void on_track(const vlp_TrackState& t) {
     const std::string id(vlp::svc::get_string(t.receiver_id));
     if (vlp::svc::get_string(t.status) != "ok") return;  // a prediction only: no measurement
-    Receiver* r = receiver(id);
-    if (!r) return;
+    Entry* e = receiver(id);
+    if (!e) return;
+    Receiver* r = e->state.get();
     auto& drops = svc_.drops();
     if (!(std::isfinite(t.x_m) && std::isfinite(t.y_m) && std::isfinite(t.vx_mps) && std::isfinite(t.vy_mps)) ||
         !vlp::ros2::usable_track_covariance(t.covariance))
@@ -132,6 +161,7 @@ class Ros2Bridge {
     const auto twist_cov = vlp::ros2::twist_covariance(t.covariance, cfg_.unobserved_variance);
     std::copy(twist_cov.begin(), twist_cov.end(), odom.twist.covariance);
     write(r->odom, &odom, id, "odom_write_timeout");
+    table_.good(*e);
   }
 
  private:
@@ -166,32 +196,38 @@ class Ros2Bridge {
     check(rc, "dds_write");
   }
 
-  // The receiver's publications, created on first use; nullptr when it is not wanted
-  // or refused (counted).
-  Receiver* receiver(const std::string& id) {
-    if (!wanted_.allows(id)) return nullptr;
-    if (auto it = receivers_.find(id); it != receivers_.end()) return it->second.get();
+  using Table = vlp::svc::ReceiverTable<std::unique_ptr<Receiver>>;
+  using Entry = Table::Entry;
+
+  // The receiver's entry with its publications, created on admission; nullptr when it is
+  // not wanted or refused (counted).
+  Entry* receiver(const std::string& id) {
     auto& drops = svc_.drops();
-    if (const auto it = refused_.find(id); it != refused_.end()) {
-      drops.drop("refused_receiver", fmt::format("receiver '{}' {}: not published", id, it->second));
+    if (!vlp::svc::valid_id(id)) {
+      drops.drop("bad_id", "receiver id '" + vlp::svc::printable(id) + "' outside the id set");
       return nullptr;
     }
+    if (!table_.filter().allows(id)) return nullptr;
+    if (Entry* e = table_.find(id)) {
+      e->last_seen_s = vlp::svc::monotonic_s();
+      return e;
+    }
+    // Checked on every sample, not remembered: a name another receiver holds is free
+    // again once that receiver expires.
     const auto name = vlp::ros2::ros_name(id);
     std::string why;
-    if (id.empty() || !name) why = "has no ROS name (no letter or digit)";
+    if (!name) why = "has no ROS name (no letter or digit)";
     else if (const auto other = by_name_.find(*name); other != by_name_.end())
       why = fmt::format("maps to ROS name '{}' of receiver '{}'", *name, other->second);
-    else if (receivers_.size() >= cfg_.max_receivers)
-      why = fmt::format("is one receiver too many (max_receivers {})", cfg_.max_receivers);
     if (!why.empty()) {
       // Each refused id once in the log (the drop log is rate-limited per reason).
-      if (refused_.size() < 4 * cfg_.max_receivers) {  // bounded memory
-        refused_.emplace(id, why);
+      if (refused_.size() < 4 * cfg_.max_receivers && refused_.insert(id).second)
         spdlog::warn("receiver '{}' {}: not published", id, why);
-      }
       drops.drop("refused_receiver", fmt::format("receiver '{}' {}: not published", id, why));
       return nullptr;
     }
+    Entry* e = table_.admit(id, vlp::svc::monotonic_s(), drops);  // counts too_many_receivers, new_id_limited
+    if (!e) return nullptr;
     auto r = std::make_unique<Receiver>();
     r->ros_name = *name;
     r->child_frame_id = cfg_.child_frame_prefix + *name;
@@ -202,19 +238,19 @@ class Ros2Bridge {
     r->odom = publication(nav_msgs_msg_dds__Odometry__desc, base + "/odom");
     spdlog::info("receiver {}: publishing {}/pose and {}/odom (child frame {})", id, base, base, r->child_frame_id);
     by_name_[*name] = id;
-    return receivers_.emplace(id, std::move(r)).first->second.get();
+    e->state = std::move(r);
+    return e;
   }
 
   vlp::svc::Service& svc_;
   const Ros2Config& cfg_;
   std::string frame_id_;
   double height_m_;
-  vlp::svc::IdFilter wanted_;
   std::unique_ptr<vlp::svc::Participant> own_participant_;
   vlp::svc::Qos qos_;
-  std::map<std::string, std::unique_ptr<Receiver>> receivers_;
-  std::map<std::string, std::string> by_name_;  // ROS name -> receiver id
-  std::map<std::string, std::string> refused_;  // receiver id -> why
+  Table table_;
+  std::map<std::string, std::string> by_name_;  // ROS name -> receiver id (of the table's entries)
+  std::set<std::string> refused_;  // ids whose refusal was logged (bounded)
 };
 
 }  // namespace
@@ -233,11 +269,15 @@ int main(int argc, char** argv) {
     o.add("z_sigma_m", cfg.z_sigma_m, "receiver height sigma when z is not solved, m");
     o.add("unobserved_variance", cfg.unobserved_variance, "covariance diagonal of unobserved terms");
     o.add("max_blocking_ms", cfg.max_blocking_ms, "longest a slow ROS reader may block a write");
-    o.add("max_receivers", cfg.max_receivers, "receivers published at most");
+    o.add("max_receivers", cfg.max_receivers, "receivers published at most (besides those named in receivers)");
+    o.add("receiver_expiry_s", cfg.receiver_expiry_s, "a receiver silent this long loses its topics, s");
+    o.add("probation_frames", cfg.probation_frames, "ok tracks before a new receiver is established");
+    o.add("new_receivers_per_s", cfg.new_receivers_per_s, "new receiver ids admitted per second at most");
     svc.parse(ac, av);
     svc.validate(cfg);
     const vlp::RoomMap map = vlp::parse_map(vlp::svc::read_config_file(cfg.map_path), cfg.map_path);
     Ros2Bridge bridge(svc, cfg, map);
+    svc.on_tick([&] { bridge.expire(); });
     svc.subscribe<vlp_Fix>([&](const vlp_Fix& f, const dds_sample_info_t&) { bridge.on_fix(f); });
     svc.subscribe<vlp_TrackState>([&](const vlp_TrackState& t, const dds_sample_info_t&) { bridge.on_track(t); });
     return svc.run();

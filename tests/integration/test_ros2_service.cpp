@@ -2,8 +2,10 @@
 // not ROS names are mapped, one whose name another receiver has is refused (never
 // merged into its topic), one with no name at all refused; tracks with non-finite
 // values, an unusable covariance, a stamp beyond 2038 or a status other than ok
-// produce no message; each refusal is counted under its reason. The ROS side is read
-// with a plain reader of idl/ros2's PoseWithCovarianceStamped.
+// produce no message; each refusal is counted under its reason. Tracks under fresh ids
+// (any peer can publish them) neither lock a later receiver out nor keep their topics:
+// admission and expiry as in every service. The ROS side is read with a plain reader of
+// idl/ros2's PoseWithCovarianceStamped.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -142,6 +144,49 @@ TEST(Ros2Service, MapsRefusesAndDropsWhatRosCannotTake) {
   EXPECT_NE(out.find("dropped (refused_receiver): 6 in total"), std::string::npos) << out;
   EXPECT_NE(out.find("dropped (bad_track): 7 in total"), std::string::npos) << out;
   EXPECT_NE(out.find("dropped (bad_stamp): 3 in total"), std::string::npos) << out;
+}
+
+TEST(Ros2Service, FreshIdsDoNotLockOutAndSilentReceiversLoseTheirTopics) {
+  const std::string log = (std::filesystem::temp_directory_path() / "test_ros2_service_ids.log").string();
+  vlp::testing::Process ros2({std::string(VLP_BIN_DIR) + "/vlp-ros2", "--domain", std::to_string(kDomain), "--map",
+                              std::string(VLP_SOURCE_DIR) + "/deploy/maps/paper-darkroom.toml", "--max-receivers", "4",
+                              "--receiver-expiry-s", "1.5", "--probation-frames", "5"},
+                             {}, log);
+  vlp::svc::Participant p(kDomain);
+  vlp::svc::Writer<vlp_TrackState> writer(p, vlp::svc::track_qos());
+  ASSERT_TRUE(eventually([&] { return writer.matched() > 0; })) << ros2.log();
+  std::int64_t t = vlp::svc::realtime_ns();
+
+  // A peer publishes one ok track under each of 12 fresh ids, more than max_receivers:
+  // first-come slots used to be theirs for good.
+  for (int k = 0; k < 12; ++k) {
+    t += 1'000'000;
+    ASSERT_TRUE(writer.write(track("bogus-" + std::to_string(k), t, 1.0)));
+    std::this_thread::sleep_for(20ms);
+  }
+  // A receiver of ours then publishes at 10 Hz: it displaces a probation entry and its
+  // poses reach ROS.
+  PoseReader late(p, "rt/vlp/rx_late/pose");
+  std::size_t poses = 0;
+  for (int k = 0; k < 50 && poses < 10; ++k) {
+    t += 100'000'000;
+    ASSERT_TRUE(writer.write(track("rx-late", t, 2.0)));
+    std::this_thread::sleep_for(100ms);
+    poses = late.take().size();
+  }
+  EXPECT_GE(poses, 10u) << "poses of a receiver that joined after the fresh ids\n" << ros2.log();
+  ASSERT_TRUE(late.matched());
+
+  // Silent for longer than receiver_expiry_s: its ROS writers are deleted.
+  EXPECT_TRUE(eventually([&] { return !late.matched(); }, 6s)) << "rx-late's topic kept after its expiry\n"
+                                                               << ros2.log();
+  ros2.signal(SIGTERM);
+  const auto status = ros2.wait(10s);
+  ASSERT_TRUE(status) << ros2.log();
+  EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << ros2.log();
+  const std::string out = ros2.log();
+  EXPECT_NE(out.find("receiver rx-late: expired, its topics deleted"), std::string::npos) << out;
+  EXPECT_NE(out.find("displaced by a new id, its topics deleted"), std::string::npos) << out;
 }
 
 }  // namespace

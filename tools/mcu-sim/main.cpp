@@ -28,6 +28,7 @@
 #include "vlp/svc/logging.hpp"
 #include "vlp/version.hpp"
 #include "vlp/svc/serial_capture.hpp"
+#include "vlp/svc/service.hpp"
 
 namespace {
 
@@ -490,6 +491,7 @@ int run(const SimOptions& o) {
 
 int main(int argc, char** argv) {
   vlp::svc::setup_logging("vlp-mcu-sim");
+  vlp::svc::bound_heap_growth();  // it runs beside the services for as long (tools/soak)
 
   SimOptions o;
   CLI::App app("Simulated VLP receiver MCU: streams the serial protocol on a pseudo-terminal", "vlp-mcu-sim");
