@@ -157,4 +157,19 @@ class NotifySocket {
   int fd_ = -1;
 };
 
+// Resident memory of a process, MB (VmRSS of /proc/<pid>/status); -1 when it is gone.
+inline double rss_mb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string key;
+  while (in >> key) {
+    if (key == "VmRSS:") {
+      double kb = 0;
+      in >> kb;
+      return kb / 1024.0;
+    }
+    std::getline(in, key);
+  }
+  return -1.0;
+}
+
 }  // namespace vlp::testing

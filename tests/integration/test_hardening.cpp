@@ -46,6 +46,7 @@ using vlp::svc::get_string;
 using vlp::svc::realtime_ns;
 using vlp::svc::set_string;
 using vlp::testing::Process;
+using vlp::testing::rss_mb;
 
 constexpr double kRateHz = 10.0;
 constexpr std::int64_t kPeriodNs = 100'000'000;
@@ -66,21 +67,6 @@ class TempDir {
  private:
   fs::path path_;
 };
-
-// Resident memory of a process, MB (VmRSS of /proc/<pid>/status).
-double rss_mb(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string key;
-  while (in >> key) {
-    if (key == "VmRSS:") {
-      double kb = 0;
-      in >> kb;
-      return kb / 1024.0;
-    }
-    std::getline(in, key);
-  }
-  return -1.0;
-}
 
 std::string dom(int d) { return std::to_string(d); }
 

@@ -26,22 +26,9 @@ using Clock = std::chrono::steady_clock;
 using vlp::svc::realtime_ns;
 using vlp::svc::set_string;
 using vlp::testing::Process;
+using vlp::testing::rss_mb;
 
 std::string bin(const std::string& name) { return std::string(VLP_BIN_DIR) + "/" + name; }
-
-double rss_mb(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string key;
-  while (in >> key) {
-    if (key == "VmRSS:") {
-      double kb = 0;
-      in >> kb;
-      return kb / 1024.0;
-    }
-    std::getline(in, key);
-  }
-  return -1.0;
-}
 
 // What vlp-track and the simulator would publish for one receiver at 10 Hz: truth, and a
 // fix and a track 5 cm off it.
