@@ -7,6 +7,10 @@ target_compile_options(hostile_publisher PRIVATE -Wall -Wextra -Wpedantic -Wshad
                                                  -Wno-sign-conversion)
 if(TARGET test_hardening)
   add_dependencies(test_hardening hostile_publisher)
+  # Its latency checks (one id's flood keeps every other receiver's p99 within 2x of the
+  # quiet run) compare two windows of the same run: another test on the 2 cores between
+  # them decides the ratio (CI: 1.45 ms quiet, 5.8 ms flooded beside another test).
+  set_tests_properties(test_hardening PROPERTIES RUN_SERIAL TRUE)
 endif()
 # tools/soak, shortened (domain 170): needs jq, the vlp tool and vlp-mcu-sim.
 find_program(VLP_SOAK_JQ jq)
