@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -48,7 +49,9 @@ TEST(QuantileSketch, EmptyNanZeroAndOutOfRange) {
   EXPECT_EQ(s.count(), 0u);
   s.add(0.0);   // below min_value: min_value's bin
   s.add(1e9);   // above max_value: max_value's bin
-  EXPECT_EQ(s.count(), 2u);
+  s.add(std::numeric_limits<double>::infinity());  // so is infinity
+  s.add(-1.0);  // and a negative value is min_value's
+  EXPECT_EQ(s.count(), 4u);
   EXPECT_NEAR(s.quantile(0.0), 1e-3, 0.01 * 1e-3);
   EXPECT_NEAR(s.quantile(1.0), 1e3, 0.01 * 1e3);
 }

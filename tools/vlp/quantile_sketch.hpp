@@ -25,13 +25,14 @@ class QuantileSketch {
   explicit QuantileSketch(double relative_accuracy = 0.005, double min_value = 1e-9, double max_value = 1e9)
       : gamma_((1.0 + relative_accuracy) / (1.0 - relative_accuracy)),
         log_gamma_(std::log(gamma_)),
-        k_min_(key_of(min_value)),
-        k_max_(key_of(max_value)) {}
+        min_value_(min_value),
+        max_value_(max_value) {}
 
   // NaN is ignored (not a measurement); every other value is counted.
   void add(double v) {
     if (std::isnan(v)) return;
-    add_count(v <= 0.0 ? k_min_ : std::clamp(key_of(v), k_min_, k_max_), 1);
+    // Clamped before the logarithm: an infinite value would not fit an int key.
+    add_count(key_of(std::clamp(v, min_value_, max_value_)), 1);
   }
 
   // Adds other's counts (the sketches must share their accuracy and range): the sketch
@@ -74,7 +75,7 @@ class QuantileSketch {
   double value_of(int k) const { return 2.0 * std::pow(gamma_, k) / (gamma_ + 1.0); }
 
   double gamma_, log_gamma_;
-  int k_min_, k_max_;
+  double min_value_, max_value_;
   int offset_ = 0;
   std::vector<std::uint32_t> counts_;
   std::uint64_t n_ = 0;
