@@ -48,5 +48,8 @@ others='(.runs | length) == 3 and all(.runs[]; . as $r | ($r.calibrated_on | spl
 check "three runs, each calibrated on the two others" "jq -e '$others' $work/field.json >/dev/null"
 check "tracker: a position for every row" "jq -e 'all(.runs[]; .track.without_position == 0 and .track.rows >= 60)' $work/field.json >/dev/null"
 check "tracker: no position outside the room" "jq -e 'all(.runs[]; .track.outside_room == 0)' $work/field.json >/dev/null"
+# Issue 6: weighting by R with the model error is never worse than equal weights.
+check "model-error R no worse than equal weights on every run" \
+  "jq -e 'all(.runs[]; .model_error.mean_m <= .equal.mean_m)' $work/field.json >/dev/null"
 check "blockage counted against the authors' flags" "jq -e '.runs[0].blockage.flagged == 34' $work/field.json >/dev/null"
 exit $fail

@@ -203,7 +203,7 @@ const Registrar reg{"eval", "Reproduce the paper's studies and check against the
   field->add_option("dir", f->dir, "Folder of VLP_*.txt and ground_truth_*.txt runs (its README.md gives the layout)")
       ->required();
   field->add_option("--map", f->map_path, "Room map (default: DIR/room.toml, else the built-in OB_GINS_VLP 1203 room)");
-  field->add_option("--fit", f->fit, "Constants calibrated on the other runs: gain, order, position, axis");
+  field->add_option("--fit", f->fit, "Constants calibrated on the other runs: gain, order, position, axis (default gain, as vlp calibrate)");
   field->add_option("--tilt", f->tilt, "The tracker's receiver tilt: estimate (default), level or ROLL,PITCH");
   field->add_option("--survey-tilt", f->survey_tilt_sigma,
                     "Prior sigma (slope) of each calibration row's receiver tilt, estimated with the LEDs; 0: level");

@@ -6,7 +6,7 @@
 namespace vlp::tool {
 
 struct FieldOptions {
-  std::string dir, map_path, fit = "gain,axis", tilt = "estimate";
+  std::string dir, map_path, fit = "gain", tilt = "estimate";
   double survey_tilt_sigma = 0.05;  // per-row tilt of the calibration runs (0: level)
   double tilt_sigma = 0.1, tilt_tau_s = 5.0, accel_noise_mps2 = 2.0;
   bool json = false;
