@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <random>
 #include <vector>
 
@@ -502,3 +503,38 @@ TEST(Ekf, IrregularStepsEstimateVelocity) {
 }
 
 }  // namespace
+
+TEST(Ekf, TurnRotatesTheTiltAndItsCovarianceOnly) {
+  vlp::EkfConfig c;
+  c.estimate_tilt = true;
+  vlp::Ekf ekf(vlp::paper_darkroom(), c);
+  vlp::Fix f = fix_at({1.0, 2.0}, 0.1);
+  f.tilt = {0.05, -0.02};
+  ekf.initialize(f, 0.0);
+  vlp::Ekf::State s = ekf.state();
+  vlp::Ekf::Covariance P = ekf.covariance();
+  P(4, 0) = P(0, 4) = 0.001;  // a tilt-position correlation, to see it turn
+  P(5, 5) = 0.02;
+  ASSERT_TRUE(ekf.set_estimate(s, P));
+  ekf.turn(std::numbers::pi / 2.0);  // from +x towards +y: (tx, ty) -> (-ty, tx)
+  EXPECT_NEAR(ekf.tilt().x(), 0.02, 1e-12);
+  EXPECT_NEAR(ekf.tilt().y(), 0.05, 1e-12);
+  EXPECT_EQ(ekf.state().head<4>(), s.head<4>());
+  const vlp::Ekf::Covariance& Q = ekf.covariance();
+  EXPECT_TRUE((Q.topLeftCorner<4, 4>().array() == P.topLeftCorner<4, 4>().array()).all());
+  EXPECT_NEAR(Q(4, 4), P(5, 5), 1e-15);
+  EXPECT_NEAR(Q(5, 5), P(4, 4), 1e-15);
+  EXPECT_NEAR(Q(5, 0), 0.001, 1e-15);  // the x-slope's correlation is now the y-slope's
+  EXPECT_NEAR(Q(4, 0), 0.0, 1e-15);
+  EXPECT_TRUE(Q.isApprox(Q.transpose(), 1e-14));
+  // A non-finite turn changes nothing; without tilt states there is nothing to turn.
+  const vlp::Ekf::State before = ekf.state();
+  ekf.turn(std::nan(""));
+  EXPECT_EQ(ekf.state(), before);
+  vlp::Ekf level(vlp::paper_darkroom());
+  level.initialize(fix_at({1.0, 2.0}, 0.1), 0.0);
+  const vlp::Ekf::Covariance P0 = level.covariance();
+  level.turn(1.0);
+  EXPECT_EQ(level.covariance(), P0);
+  EXPECT_EQ(level.state().size(), 4);
+}

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -428,3 +429,62 @@ TEST(Tracker, NeesStaysInsideItsChiSquareBand) {
 }
 
 }  // namespace
+
+// A receiver tilted 0.1 (about 6 degrees) to the right of a cart that drives the stop
+// and go square: the tilt is fixed to the cart and turns 90 degrees at every corner.
+// Told the cart's turns (a gyro), the tracker turns its tilt estimate with them instead
+// of learning each side's tilt anew.
+TEST(Tracker, TiltTurnsWithTheCarrierWhenToldItsTurns) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  const Eigen::Vector2d cart_tilt(0.0, -0.1);
+  const auto heading = [](double t) {  // side k of the square from t = 5k s (2 s still, 3 s moving)
+    const int side = std::min(3, static_cast<int>(std::fmod(t, kStopAndGoLength) / 5.0));
+    return side * std::numbers::pi / 2.0;
+  };
+  vlp::TrackerConfig cfg;
+  cfg.ekf.estimate_tilt = true;
+  const auto run = [&](bool told, std::uint64_t seed, double& tilt_error, double& position_error) {
+    vlp::Tracker tracker(map, cfg);
+    for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, 1.0);
+    tilt_error = position_error = 0.0;
+    int n = 0;
+    double last = heading(0.0);
+    for (int k = 0; k * 0.1 <= 3.0 * kStopAndGoLength; ++k) {
+      const double t = k * 0.1;
+      const Eigen::Vector2d p = stop_and_go(std::fmod(t, kStopAndGoLength));
+      const double h = heading(t);
+      const Eigen::Vector2d w = Eigen::Rotation2Dd(h).toRotationMatrix() * cart_tilt;
+      const Eigen::Vector3d normal = vlp::slope_normal(w.x(), w.y());
+      Eigen::VectorXd rss(5);
+      for (std::size_t i = 0; i < 5; ++i)
+        rss[static_cast<Eigen::Index>(i)] =
+            vlp::rss(map.leds[i], map.receiver.lambertian_order, {p.x(), p.y(), map.receiver.height_m}, normal) +
+            true_sigma()[static_cast<Eigen::Index>(i)] * g(rng);
+      if (told) tracker.turn(std::remainder(h - last, 2.0 * std::numbers::pi));
+      last = h;
+      const vlp::TrackerOutput out = tracker.step(t, rss);
+      if (!out.have_track || t < kStopAndGoLength) continue;  // judged after the first lap
+      tilt_error += (out.tilt - w).norm();
+      position_error += (out.position_m - p).norm();
+      ++n;
+    }
+    tilt_error /= n;
+    position_error /= n;
+  };
+  double sums[4] = {0.0, 0.0, 0.0, 0.0};
+  for (std::uint64_t seed = 11; seed < 16; ++seed) {
+    double tilt_told, pos_told, tilt_not, pos_not;
+    run(true, seed, tilt_told, pos_told);
+    run(false, seed, tilt_not, pos_not);
+    std::printf("seed %llu: told the turns: tilt error %.4f, position %.4f m; not told: %.4f, %.4f m\n",
+                static_cast<unsigned long long>(seed), tilt_told, pos_told, tilt_not, pos_not);
+    EXPECT_LT(tilt_told, tilt_not) << "seed " << seed;
+    EXPECT_LT(pos_told, pos_not) << "seed " << seed;
+    sums[0] += tilt_told, sums[1] += tilt_not, sums[2] += pos_told, sums[3] += pos_not;
+  }
+  // Over the seeds: 0.83 and 0.85 of the errors when not told.
+  EXPECT_LT(sums[0], 0.9 * sums[1]);
+  EXPECT_LT(sums[2], 0.9 * sums[3]);
+}

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -137,6 +138,15 @@ bool Ekf::set_estimate(const State& s, const Covariance& P) {
   s_ = s;
   P_ = Ps;
   return true;
+}
+
+void Ekf::turn(double turn_rad) {
+  if (!initialized_ || !config_.estimate_tilt || !std::isfinite(turn_rad) || turn_rad == 0.0) return;
+  const Eigen::Matrix2d Rz = Eigen::Rotation2Dd(turn_rad).toRotationMatrix();
+  s_.segment<2>(kTilt) = (Rz * s_.segment<2>(kTilt)).eval();
+  // P <- T P T^T with T = diag(I_4, Rz): only the tilt rows and columns change.
+  P_.middleRows<2>(kTilt) = (Rz * P_.middleRows<2>(kTilt)).eval();
+  P_.middleCols<2>(kTilt) = (P_.middleCols<2>(kTilt) * Rz.transpose()).eval();
 }
 
 bool Ekf::constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {

@@ -75,6 +75,11 @@ void Imm::combine() {
   P_ = (0.5 * (P_ + P_.transpose())).eval();
 }
 
+void Imm::turn(double turn_rad) {
+  for (Ekf& m : models_) m.turn(turn_rad);
+  combine();
+}
+
 bool Imm::constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
   bool moved = false;
   for (Ekf& m : models_) moved |= m.constrain_position(lo, hi);

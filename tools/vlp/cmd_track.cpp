@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <nlohmann/json.hpp>
@@ -45,11 +46,19 @@ int run_track(const TrackOptions& o) {
   std::stable_sort(table.rows.begin(), table.rows.end(),
                    [](const auto& a, const auto& b) { return a.t < b.t; });
   const auto truth_x = table.extra_index("true_x_m"), truth_y = table.extra_index("true_y_m");
+  // A heading column turns the estimated tilt with the carrier (Tracker::turn).
+  const auto heading = table.extra_index("heading_deg");
+  double last_heading = std::numeric_limits<double>::quiet_NaN();
 
   if (!o.json)
     std::printf("%12s %9s %9s %8s %8s %7s  %s\n", "t", "x_m", "y_m", "vx_mps", "vy_mps", "sd_m", "status");
   for (const auto& row : table.rows) {
     const Eigen::VectorXd rss = Eigen::Map<const Eigen::VectorXd>(row.rss.data(), row.rss.size());
+    if (heading && std::isfinite(row.extra[*heading])) {
+      const double h = row.extra[*heading] * std::numbers::pi / 180.0;
+      if (std::isfinite(last_heading)) tracker.turn(std::remainder(h - last_heading, 2.0 * std::numbers::pi));
+      last_heading = h;
+    }
     const TrackerOutput out = tracker.step(row.t, rss);
     const std::string status(to_string(out.step.status));
     if (o.json) {

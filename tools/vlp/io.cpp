@@ -195,7 +195,7 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
         if (auto i = map.find(name)) {
           col = {Kind::rss, *i};
           table.led_ids.push_back(name);
-        } else if (name.rfind("true_", 0) == 0) {
+        } else if (name.rfind("true_", 0) == 0 || name == "heading_deg") {
           col = {Kind::extra, table.extra_names.size()};
           table.extra_names.push_back(name);
         } else if (auto j = name.rfind("sigma_", 0) == 0 ? map.find(name.substr(6)) : std::nullopt) {
@@ -216,7 +216,7 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
         for (const auto& n : ignored) list += (list.empty() ? "'" : ", '") + n + "'";
         table.warnings.push_back(where() + ": ignored " + std::to_string(ignored.size()) +
                                  (ignored.size() == 1 ? " column" : " columns") +
-                                 " (neither t, an LED of the map, true_* nor sigma_<LED id>): " + list);
+                                 " (neither t, an LED of the map, true_*, heading_deg nor sigma_<LED id>): " + list);
       }
       continue;
     }

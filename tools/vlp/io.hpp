@@ -32,8 +32,10 @@ Eigen::VectorXd noise_vector(const std::string& path, const RoomMap& map);
 // last column (separators at the end of a line) are dropped. `#` starts a comment to
 // the end of the line; blank lines, a UTF-8 BOM and CRLF line ends are accepted.
 // Columns: `t` first (seconds), then in any order an LED id of the map (its RSS),
-// `true_*` (ground truth: true_x_m, true_y_m, true_z_m) and `sigma_<LED id>` (that row's
-// RSS standard deviation for that LED). Other columns, and sigma_ columns of LEDs not in
+// `true_*` (ground truth: true_x_m, true_y_m, true_z_m), `heading_deg` (the receiver's
+// carrier's heading, from the map's +x towards +y: a gyro's or odometry's; kept with the
+// true_* columns in `extra`) and `sigma_<LED id>` (that row's RSS standard deviation for
+// that LED). Other columns, and sigma_ columns of LEDs not in
 // the map, are ignored and named once in `warnings`. An empty or `nan` cell is an LED not
 // seen (rss), a sigma not given (sigma) or a truth not known (extra): NaN. A map LED
 // without a column is never seen.
@@ -42,7 +44,7 @@ Eigen::VectorXd noise_vector(const std::string& path, const RoomMap& map);
 struct RssTable {
   std::vector<std::string> led_ids;      // LEDs with an RSS column, in column order
   std::vector<std::string> sigma_ids;    // LEDs with a sigma_<id> column, in column order
-  std::vector<std::string> extra_names;  // true_* columns, in column order
+  std::vector<std::string> extra_names;  // true_* and heading_deg columns, in column order
   // What the caller should print once (the reader itself prints nothing): at most one,
   // "FILE:LINE: ignored ... columns ...: 'a', 'b'".
   std::vector<std::string> warnings;

@@ -106,6 +106,12 @@ class Ekf {
   TrackStep update(double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& sigma = {},
                    const std::optional<Eigen::Vector2d>& start = std::nullopt);
 
+  // The receiver turned by turn_rad about the vertical since the last step (a gyro's or
+  // odometry's heading change, positive from the map's +x towards +y): an estimated tilt
+  // is fixed to the receiver's carrier, so its slopes and their covariance turn with it.
+  // Nothing changes without tilt states, before initialisation or for a non-finite turn.
+  void turn(double turn_rad);
+
   // Keeps the position inside the box [lo, hi] (the room): a state outside it is
   // projected onto the nearest wall in the metric of P (velocity moves with it), the
   // estimate-projection method of Simon & Chia (2002). True when it had to move.

@@ -68,6 +68,9 @@ class Imm {
   TrackStep update(double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& sigma = {},
                    const std::optional<Eigen::Vector2d>& start = std::nullopt);
 
+  // Ekf::turn on every model, then the combination again.
+  void turn(double turn_rad);
+
   // Ekf::constrain_position on every model, then the combination again.
   bool constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi);
 

@@ -69,6 +69,9 @@ class Tracker {
   // when the source's clock steps back). rss per map LED (NaN: not seen); row_sigma per
   // map LED (NaN or empty: none) overrides the Allan sigma for this frame.
   TrackerOutput step(double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& row_sigma = {});
+  // The receiver turned by turn_rad about the vertical since the last frame (Ekf::turn):
+  // call before the frame's step when a gyro or odometry tells the heading.
+  void turn(double turn_rad) { filter_.turn(turn_rad); }
   // Forget the track (not the noise estimates): the next frame starts a new one.
   void restart();
 
