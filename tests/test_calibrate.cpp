@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -116,6 +119,65 @@ TEST(Calibrate, GainOnlyLeavesTheModelErrorOfWrongOrdersAndPositions) {
   }
   EXPECT_GT(gain_only.leds[1].model_error, 2.0 * all.leds[1].model_error);  // LED2: moved and order 1.3
   EXPECT_LT((all.leds[1].position_xy - t.real.leds[1].position_m.head<2>()).norm(), 0.02);
+}
+
+// A cart drives the paper room in a serpentine (headings 0 and pi along its rows, pi/2
+// between them) with its receiver tilted 0.1 (about 6 degrees) to its right, fixed to
+// the cart: the world tilt of each row is that tilt turned by the heading.
+std::vector<vlp::SurveyRow> cart_survey(const vlp::RoomMap& real, const Eigen::Vector2d& cart_tilt, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 0.01);
+  std::vector<vlp::SurveyRow> rows;
+  bool forward = true;
+  for (double y = 0.5; y < 5.0; y += 1.0, forward = !forward) {
+    const double heading = forward ? 0.0 : std::acos(-1.0);
+    for (int k = 0; k < 18; ++k) {
+      const double x = forward ? 0.25 + 0.25 * k : 4.5 - 0.25 * k;
+      vlp::SurveyRow r;
+      r.position_m = {x, y, real.receiver.height_m};
+      const Eigen::Vector2d w = Eigen::Rotation2Dd(heading).toRotationMatrix() * cart_tilt;
+      const Eigen::Vector3d n = vlp::slope_normal(w.x(), w.y());
+      r.rss.resize(5);
+      for (std::size_t i = 0; i < 5; ++i)
+        r.rss[static_cast<Eigen::Index>(i)] =
+            vlp::rss(real.leds[i], real.receiver.lambertian_order, r.position_m, n) * (1.0 + g(rng));
+      r.carrier = 0;
+      r.heading_rad = heading;
+      rows.push_back(r);
+    }
+  }
+  return rows;
+}
+
+TEST(Calibrate, CarrierTiltTurnsWithTheHeading) {
+  Truth t;
+  for (auto& led : t.real.leds) led.lambertian_order = 1.0;  // only the gains are off
+  t.real.leds[1].position_m = t.nominal.leds[1].position_m;
+  const Eigen::Vector2d cart_tilt(0.0, 0.1);
+  const std::vector<vlp::SurveyRow> rows = cart_survey(t.real, cart_tilt, 7);
+  vlp::CalibrationConfig c;
+  c.survey_tilt_sigma = 0.2;
+  const vlp::Calibration cart = vlp::calibrate(t.nominal, rows, c);
+  ASSERT_TRUE(cart.ok) << cart.message;
+  // The same rows taken as level: the tilt's error lands in the gains.
+  const vlp::Calibration level = vlp::calibrate(t.nominal, rows, {});
+  ASSERT_TRUE(level.ok) << level.message;
+  double worst_cart = 0.0, worst_level = 0.0;
+  for (std::size_t i = 0; i < 5; ++i) {
+    const double truth = t.real.leds[i].gain;
+    worst_cart = std::max(worst_cart, std::abs(cart.leds[i].gain / truth - 1.0));
+    worst_level = std::max(worst_level, std::abs(level.leds[i].gain / truth - 1.0));
+    EXPECT_NEAR(cart.leds[i].model_error, 0.01, 0.004) << cart.leds[i].id;  // the noise alone
+  }
+  std::printf("worst gain error: carrier tilt %.4f, level %.4f\n", worst_cart, worst_level);
+  EXPECT_LT(worst_cart, 0.01);
+  EXPECT_GT(worst_level, 2.0 * worst_cart);
+  // Every row's tilt is the cart's, turned by the row's heading.
+  ASSERT_EQ(cart.row_tilt.size(), rows.size());
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    const Eigen::Vector2d w = Eigen::Rotation2Dd(rows[r].heading_rad).toRotationMatrix() * cart_tilt;
+    EXPECT_LT((cart.row_tilt[r] - w).norm(), 0.01) << "row " << r;
+  }
 }
 
 TEST(Calibrate, LedNeverSeenIsReportedNotFitted) {

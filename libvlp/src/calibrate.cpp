@@ -1,8 +1,10 @@
 #include "vlp/calibrate.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
 
 #include "vlp/config_error.hpp"
@@ -218,25 +220,35 @@ LedPass fit_leds(const RoomMap& map, const Layout& L, const std::vector<SurveyRo
   return pass;
 }
 
-// The receiver normal of one row given the LEDs: the MAP slopes (tx, ty) under a zero-mean
-// prior of sigma_t, each LED's log residual weighted by its robust scale and Tukey weight
-// (a blocked reading cannot tilt the row).
-Eigen::Vector3d fit_row_normal(const std::vector<Led>& leds, const std::vector<double>& scale, double M,
-                               const SurveyRow& row, double sigma_t, double robust_k) {
+// The tilt of a group of rows given the LEDs: the slopes t of the receiver normal at
+// heading 0 under a zero-mean prior of sigma_t, row r's normal having the slopes t
+// turned by its heading (a tilt fixed to the carrier; one row with heading 0: that row's
+// own tilt). Each LED's log residual is weighted by its robust scale and Tukey weight (a
+// blocked reading cannot tilt the rows).
+Eigen::Vector2d fit_tilt(const std::vector<Led>& leds, const std::vector<double>& scale, double M,
+                         const std::vector<SurveyRow>& survey, const std::vector<std::size_t>& rows,
+                         const std::vector<double>& heading, double sigma_t, double robust_k) {
+  const std::size_t n = leds.size();
+  std::vector<Eigen::Matrix2d> turn(rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) turn[k] = Eigen::Rotation2Dd(heading[k]).toRotationMatrix();
   Eigen::Vector2d t = Eigen::Vector2d::Zero();
-  const auto cost_and_residuals = [&](const Eigen::Vector2d& tt, Eigen::VectorXd& r) {
-    const Eigen::Vector3d n = slope_normal(tt.x(), tt.y());
-    r.resize(static_cast<Eigen::Index>(leds.size()));
-    for (std::size_t i = 0; i < leds.size(); ++i) {
-      const double P = row.rss[static_cast<Eigen::Index>(i)];
-      const double h = rss(leds[i], M, row.position_m, n);
-      r[static_cast<Eigen::Index>(i)] =
-          std::isfinite(P) && P > 0.0 && h > 0.0 && scale[i] > 0.0 ? (std::log(P) - std::log(h)) / scale[i] : 0.0;
+  const auto residuals_at = [&](const Eigen::Vector2d& tt, Eigen::VectorXd& r) {
+    r.resize(static_cast<Eigen::Index>(rows.size() * n));
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const SurveyRow& row = survey[rows[k]];
+      const Eigen::Vector2d w = turn[k] * tt;
+      const Eigen::Vector3d nrm = slope_normal(w.x(), w.y());
+      for (std::size_t i = 0; i < n; ++i) {
+        const double P = row.rss[static_cast<Eigen::Index>(i)];
+        const double h = rss(leds[i], M, row.position_m, nrm);
+        r[static_cast<Eigen::Index>(k * n + i)] =
+            std::isfinite(P) && P > 0.0 && h > 0.0 && scale[i] > 0.0 ? (std::log(P) - std::log(h)) / scale[i] : 0.0;
+      }
     }
   };
   Eigen::VectorXd r;
   for (int it = 0; it < 20; ++it) {
-    cost_and_residuals(t, r);
+    residuals_at(t, r);
     Eigen::VectorXd w(r.size());
     for (Eigen::Index i = 0; i < r.size(); ++i) {
       const double u = r[i] / robust_k;
@@ -248,8 +260,8 @@ Eigen::Vector3d fit_row_normal(const std::vector<Led>& leds, const std::vector<d
       a[j] += 1e-6;
       b[j] -= 1e-6;
       Eigen::VectorXd ra, rb;
-      cost_and_residuals(a, ra);
-      cost_and_residuals(b, rb);
+      residuals_at(a, ra);
+      residuals_at(b, rb);
       J.col(j) = (ra - rb) / 2e-6;
     }
     const double wp = 1.0 / (sigma_t * sigma_t);
@@ -260,7 +272,32 @@ Eigen::Vector3d fit_row_normal(const std::vector<Led>& leds, const std::vector<d
     t += step;
     if (step.norm() < 1e-9) break;
   }
-  return slope_normal(t.x(), t.y());
+  return t;
+}
+
+// The normals of the rows `use` given the LEDs: one tilt per carrier (its rows'
+// headings turning it), a tilt of its own for a row on none.
+void fit_normals(const std::vector<Led>& leds, const std::vector<double>& scale, double M,
+                 const std::vector<SurveyRow>& survey, const std::vector<std::size_t>& use, double sigma_t,
+                 double robust_k, std::vector<Eigen::Vector3d>& normals) {
+  std::map<int, std::vector<std::size_t>> groups;
+  for (const std::size_t r : use) {
+    if (survey[r].carrier >= 0 && std::isfinite(survey[r].heading_rad)) {
+      groups[survey[r].carrier].push_back(r);
+    } else {
+      const Eigen::Vector2d t = fit_tilt(leds, scale, M, survey, {r}, {0.0}, sigma_t, robust_k);
+      normals[r] = slope_normal(t.x(), t.y());
+    }
+  }
+  for (const auto& [carrier, rows] : groups) {
+    std::vector<double> heading;
+    for (const std::size_t r : rows) heading.push_back(survey[r].heading_rad);
+    const Eigen::Vector2d t = fit_tilt(leds, scale, M, survey, rows, heading, sigma_t, robust_k);
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const Eigen::Vector2d w = Eigen::Rotation2Dd(heading[k]).toRotationMatrix() * t;
+      normals[rows[k]] = slope_normal(w.x(), w.y());
+    }
+  }
 }
 
 // The LEDs from the rows `use`, alternating with each row's tilt when sigma_t > 0 (block
@@ -275,8 +312,7 @@ LedPass calibrate_rows(const RoomMap& map, const Layout& L, const std::vector<Su
     std::vector<double> scale(map.leds.size(), 0.0);
     for (std::size_t i = 0; i < map.leds.size(); ++i)
       if (pass.fits[i].ok) scale[i] = pass.fits[i].sigma;
-    for (const std::size_t r : use)
-      normals[r] = fit_row_normal(pass.leds, scale, M, survey[r], c.survey_tilt_sigma, c.robust_k);
+    fit_normals(pass.leds, scale, M, survey, use, c.survey_tilt_sigma, c.robust_k, normals);
     pass = fit_leds(map, L, survey, use, normals, &pass, c);
   }
   return pass;
@@ -315,10 +351,12 @@ Calibration calibrate(const RoomMap& map, const std::vector<SurveyRow>& survey, 
     std::vector<double> scale(map.leds.size(), 0.0);
     for (std::size_t i = 0; i < map.leds.size(); ++i)
       if (part.fits[i].ok) scale[i] = part.fits[i].sigma;
+    // The held-out rows' tilt fitted to them alone, as the tracker would.
+    std::vector<Eigen::Vector3d> test_normals = normals;
+    if (config.survey_tilt_sigma > 0.0)
+      fit_normals(part.leds, scale, M, survey, test, config.survey_tilt_sigma, config.robust_k, test_normals);
     for (const std::size_t r : test) {
-      const Eigen::Vector3d n = config.survey_tilt_sigma > 0.0
-                                    ? fit_row_normal(part.leds, scale, M, survey[r], config.survey_tilt_sigma, config.robust_k)
-                                    : normals[r];
+      const Eigen::Vector3d& n = test_normals[r];
       for (std::size_t i = 0; i < map.leds.size(); ++i) {
         if (!part.fits[i].ok || !pass.fits[i].ok) continue;
         const double P = survey[r].rss[static_cast<Eigen::Index>(i)];

@@ -69,16 +69,19 @@ struct RunTallies {
   Tally reference, equal, allan, model, track;
 };
 
+// The rows of the run's first static stretch: the truth within static_tolerance_m of its start.
+std::size_t static_row_count(const FieldRun& run, const FieldConfig& c) {
+  std::size_t n = 0;
+  while (n < run.truth_m.size() && (run.truth_m[n] - run.truth_m.front()).norm() < c.static_tolerance_m) ++n;
+  return n;
+}
+
 // sigma(tau0) of the overlapping Allan deviation over the run's first static stretch
 // (Eq. 4 at n = 1; Eq. 7's N when the rows are 1 s apart).
 Eigen::VectorXd static_allan_sigma(const FieldRun& run, std::size_t n_leds, const FieldConfig& c,
                                    std::size_t& static_rows) {
   Eigen::VectorXd sigma = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(n_leds), std::nan(""));
-  static_rows = 0;
-  if (run.truth_m.empty()) return sigma;
-  while (static_rows < run.truth_m.size() &&
-         (run.truth_m[static_rows] - run.truth_m.front()).norm() < c.static_tolerance_m)
-    ++static_rows;
+  static_rows = static_row_count(run, c);
   for (std::size_t i = 0; i < n_leds; ++i) {
     std::vector<double> y;
     for (std::size_t r = 0; r < static_rows; ++r) {
@@ -90,6 +93,23 @@ Eigen::VectorXd static_allan_sigma(const FieldRun& run, std::size_t n_leds, cons
     if (!curve.empty() && usable_sigma(curve.front().oadev)) sigma[static_cast<Eigen::Index>(i)] = curve.front().oadev;
   }
   return sigma;
+}
+
+// The run's gyro turns per row less the rate bias over the first static_rows rows (the
+// receiver still: any turn there is bias). Empty when the run has no gyro.
+std::vector<double> unbiased_turns(const FieldRun& run, std::size_t static_rows) {
+  const std::vector<double>& g = run.gyro_turn_rad;
+  if (g.size() != run.t_s.size()) return {};
+  double bias_rate = 0.0;
+  if (static_rows >= 2) {
+    double turned = 0.0;
+    for (std::size_t r = 1; r < static_rows; ++r) turned += g[r];
+    const double span = run.t_s[static_rows - 1] - run.t_s.front();
+    if (span > 0.0 && std::isfinite(turned)) bias_rate = turned / span;
+  }
+  std::vector<double> out(g.size(), 0.0);
+  for (std::size_t r = 1; r < g.size(); ++r) out[r] = g[r] - bias_rate * (run.t_s[r] - run.t_s[r - 1]);
+  return out;
 }
 
 }  // namespace
@@ -104,16 +124,25 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
     res.name = run.name;
     res.description = run.description;
 
-    // Calibration on every other run (leave this one out).
+    // Calibration on every other run (leave this one out); with a gyro, each run is one
+    // carrier whose heading is the gyro's integral.
     std::vector<SurveyRow> survey;
     for (std::size_t j = 0; j < runs.size(); ++j) {
       if (j == k) continue;
       res.calibrated_on += (res.calibrated_on.empty() ? "" : ", ") + runs[j].name;
+      const std::vector<double> turns_j =
+          config.use_gyro ? unbiased_turns(runs[j], static_row_count(runs[j], config)) : std::vector<double>{};
+      double heading = 0.0;
       for (std::size_t r = 0; r < runs[j].rss.size(); ++r) {
         SurveyRow s;
         s.position_m << runs[j].truth_m[r], nominal.receiver.height_m;
         s.rss = runs[j].rss[r];
         s.normal = nominal.receiver.normal;
+        if (config.survey_carrier_tilt && !turns_j.empty()) {
+          heading += turns_j[r];
+          s.carrier = static_cast<int>(j);
+          s.heading_rad = heading;
+        }
         survey.push_back(std::move(s));
       }
     }
@@ -125,6 +154,8 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
     }
     const RoomMap& map = res.calibration.map;
     res.allan_sigma = static_allan_sigma(run, n_leds, config, res.static_rows);
+    const std::vector<double> turns = config.use_gyro ? unbiased_turns(run, res.static_rows) : std::vector<double>{};
+    res.gyro = !turns.empty();
 
     AlsqConfig alsq = config.tracker.alsq;
     alsq.estimate_tilt = config.tracker.ekf.estimate_tilt;  // as the tracker
@@ -152,6 +183,7 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
       model_error.add(mf, rss, res.allan_sigma);
       add_fix(t.model, mf, truth);
 
+      if (!turns.empty()) tracker.turn(turns[r]);
       TrackerOutput out = tracker.step(run.t_s[r] - run.t_s.front(), rss);
       t.track.add(out.have_track, out.position_m, out.covariance.topLeftCorner<2, 2>(),
                   out.step.status == TrackStatus::ok, truth, map, config.ok_error_m);

@@ -18,6 +18,19 @@ check "calibrated map carries model_error" "grep -q '^model_error' $work/cal.tom
 "$vlp" solve --map "$work/cal.toml" "$data/field-185802.tsv" >"$work/solve.csv" 2>/dev/null
 check "vlp solve loads the calibrated map" "[[ \$(grep -vc '^#' $work/solve.csv) -gt 60 ]]"
 
+# A heading_deg column turns the estimated tilt with the carrier: a constant heading
+# changes nothing, a turning one changes the tilt; the column is not warned about.
+awk -F'\t' 'BEGIN{OFS="\t"} /^#/{next} NR>0 && $1=="t"{print $0, "heading_deg"; next} {print $0, 0}' \
+  "$data/field-185802.tsv" >"$work/h0.tsv"
+awk -F'\t' 'BEGIN{OFS="\t"} /^#/{next} $1=="t"{print $0, "heading_deg"; next} {k++; print $0, 6*k}' \
+  "$data/field-185802.tsv" >"$work/h6.tsv"
+"$vlp" track --map "$data/room.toml" --tilt estimate --json "$data/field-185802.tsv" >"$work/t.json" 2>/dev/null
+"$vlp" track --map "$data/room.toml" --tilt estimate --json "$work/h0.tsv" >"$work/t0.json" 2>"$work/t0.err"
+"$vlp" track --map "$data/room.toml" --tilt estimate --json "$work/h6.tsv" >"$work/t6.json" 2>/dev/null
+check "a constant heading_deg changes no output" "cmp -s $work/t.json $work/t0.json"
+check "heading_deg is not an ignored column" "! grep -q \"'heading_deg'\" $work/t0.err"
+check "a turning heading_deg turns the tilt" "! cmp -s <(jq -c .tilt_deg $work/t.json) <(jq -c .tilt_deg $work/t6.json)"
+
 # Refusals: a survey without truth columns, a missing map, a bad --fit.
 grep -v '^#' "$data/field-185802.tsv" | cut -f1-9 >"$work/no-truth.tsv"
 if "$vlp" calibrate --map "$data/room.toml" --out "$work/x.toml" "$work/no-truth.tsv" 2>"$work/e1"; then
@@ -51,5 +64,8 @@ check "tracker: no position outside the room" "jq -e 'all(.runs[]; .track.outsid
 # Issue 6: weighting by R with the model error is never worse than equal weights.
 check "model-error R no worse than equal weights on every run" \
   "jq -e 'all(.runs[]; .model_error.mean_m <= .equal.mean_m)' $work/field.json >/dev/null"
+check "each run's gyro turns the tracker's tilt" "jq -e 'all(.runs[]; .gyro)' $work/field.json >/dev/null"
+"$vlp" eval field "$data" --no-gyro --json >"$work/nogyro.json" 2>/dev/null
+check "--no-gyro: no run uses it" "jq -e 'all(.runs[]; .gyro | not)' $work/nogyro.json >/dev/null"
 check "blockage counted against the authors' flags" "jq -e '.runs[0].blockage.flagged == 34' $work/field.json >/dev/null"
 exit $fail

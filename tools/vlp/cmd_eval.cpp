@@ -209,6 +209,10 @@ const Registrar reg{"eval", "Reproduce the paper's studies and check against the
                     "Prior sigma (slope) of each calibration row's receiver tilt, estimated with the LEDs; 0: level");
   field->add_option("--tilt-sigma", f->tilt_sigma, "Tracker: stationary sigma (slope) of the receiver tilt");
   field->add_option("--tilt-tau", f->tilt_tau_s, "Tracker: correlation time of the receiver tilt, s");
+  field->add_flag("--gyro,!--no-gyro", f->gyro,
+                  "Turn the tracker's tilt with each run's gyro (its *_imu.txt; default when there is one)");
+  field->add_flag("--survey-carrier", f->survey_carrier,
+                  "With the gyro: calibrate each run's receiver tilt as one tilt fixed to its cart, turning with it");
   field->add_option("--accel-noise", f->accel_noise_mps2, "Tracker: white acceleration, m/s^2/sqrt(Hz)");
   field->add_flag("--json", f->json, "One JSON object");
   return [o, f, paper, field] {

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <numbers>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -107,15 +108,38 @@ std::map<std::string, std::string> readme_descriptions(const fs::path& dir) {
   return out;
 }
 
+// The README: an IMU file holds t, three velocity and three angle increments per 200 Hz
+// sample, the angles in degrees about the forward, right and down axes (OB_GINS's
+// imu_type 3). The turn about the down axis is the heading change from North (x) towards
+// East (y). Per row: the sum of the increments since the previous row, from the IMU file
+// that spans the rows; empty when none does.
+std::vector<double> gyro_turns(const std::vector<std::vector<std::vector<double>>>& imus, const std::vector<double>& t) {
+  if (t.empty()) return {};
+  for (const auto& imu : imus) {
+    if (imu.empty() || imu.front().size() < 7 || imu.front()[0] > t.front() || imu.back()[0] < t.back()) continue;
+    std::vector<double> turn(t.size(), 0.0);
+    std::size_t k = 0;
+    while (k < imu.size() && imu[k][0] <= t.front()) ++k;
+    for (std::size_t r = 1; r < t.size(); ++r)
+      for (; k < imu.size() && imu[k][0] <= t[r]; ++k)
+        if (imu[k].size() >= 7) turn[r] += imu[k][6] * std::numbers::pi / 180.0;
+    return turn;
+  }
+  return {};
+}
+
 std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
   if (!fs::is_directory(dir)) throw std::runtime_error(dir.string() + ": not a directory");
-  std::vector<fs::path> vlp_files, truth_files;
+  std::vector<fs::path> vlp_files, truth_files, imu_files;
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string name = e.path().filename().string();
     if (!e.is_regular_file() || e.path().extension() != ".txt") continue;
     if (name.rfind("VLP_", 0) == 0) vlp_files.push_back(e.path());
     if (name.rfind("ground_truth_", 0) == 0) truth_files.push_back(e.path());
+    if (name.size() > 8 && name.compare(name.size() - 8, 8, "_imu.txt") == 0) imu_files.push_back(e.path());
   }
+  std::vector<std::vector<std::vector<double>>> imus;
+  for (const auto& f : imu_files) imus.push_back(read_table(f));
   std::sort(vlp_files.begin(), vlp_files.end());
   if (vlp_files.empty()) throw std::runtime_error(dir.string() + ": no VLP_*.txt runs");
   std::vector<std::vector<std::vector<double>>> truths;
@@ -161,6 +185,7 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
       run.truth_m.emplace_back(truth[1], truth[2]);
       run.reference_m.emplace_back(row[1], row[2]);
     }
+    run.gyro_turn_rad = gyro_turns(imus, run.t_s);
     runs.push_back(std::move(run));
   }
   return runs;
@@ -218,6 +243,8 @@ int run_field(const FieldOptions& o) {
   cfg.calibration.survey_tilt_sigma = o.survey_tilt_sigma;
   cfg.tracker.ekf.tilt_sigma = o.tilt_sigma;
   cfg.tracker.ekf.tilt_tau_s = o.tilt_tau_s;
+  cfg.use_gyro = o.gyro;
+  cfg.survey_carrier_tilt = o.survey_carrier;
   cfg.tracker.ekf.accel_noise_mps2 = o.accel_noise_mps2;
   const std::vector<FieldRun> runs = read_runs(dir, map);
   const FieldStudy st = run_field_study(map, runs, cfg);
@@ -226,7 +253,7 @@ int run_field(const FieldOptions& o) {
     nlohmann::json jr = nlohmann::json::array();
     for (const auto& r : st.runs)
       jr.push_back({{"run", r.name}, {"description", r.description}, {"calibrated_on", r.calibrated_on},
-                    {"static_rows", r.static_rows}, {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
+                    {"static_rows", r.static_rows}, {"gyro", r.gyro}, {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
                     {"allan", to_json(r.allan)}, {"model_error", to_json(r.model)}, {"track", to_json(r.track)},
                     {"blockage", {{"flagged", r.blockage.flagged}, {"detected", r.blockage.detected},
                                   {"unflagged", r.blockage.unflagged}, {"false_alarms", r.blockage.false_alarms}}}});
@@ -245,7 +272,8 @@ int run_field(const FieldOptions& o) {
   for (const auto& r : st.runs) {
     const std::string title = r.name + (r.description.empty() ? "" : " (" + r.description + ")") + ": " +
                               std::to_string(r.equal.rows) + " rows, calibrated on " + r.calibrated_on +
-                              "; Allan sigma from the first " + std::to_string(r.static_rows) + " static rows";
+                              "; Allan sigma from the first " + std::to_string(r.static_rows) + " static rows" +
+                              (r.gyro ? "; tilt turned with its gyro" : "");
     print_block(title.c_str(), r.reference, r.equal, r.allan, r.model, r.track, r.blockage);
   }
   print_block("all runs", st.reference, st.equal, st.allan, st.model, st.track, st.blockage);

@@ -10,7 +10,8 @@
 // whose residuals are relative errors, as the model error of noise_model.hpp is.
 // theta: ln C (gain), m (order), the LED's x and y, the slopes of its optical axis.
 // A survey receiver that tilts (survey_tilt_sigma) couples the LEDs through each row's
-// normal: the fit then alternates between the LEDs and the rows' tilts.
+// normal: the fit then alternates between the LEDs and the rows' tilts (one tilt per
+// carrier, turning with its heading, when the rows say which carrier they were on).
 //
 // Each fitted constant gets its standard error, s^2 (J^T W J)^-1. The model error e_i
 // written into the map is the cross-validated relative error: the survey's readings in
@@ -30,6 +31,12 @@ struct SurveyRow {
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  // where the receiver was
   Eigen::VectorXd rss;                                    // per map LED, NaN: not seen
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();      // the receiver's normal there
+  // Rows recorded on one carrier (a cart) share its carrier number (>= 0) and give its
+  // heading (from any fixed origin, positive from the map's +x towards +y: a gyro's
+  // integral): with survey_tilt_sigma > 0 the receiver's tilt is then one tilt fixed to
+  // the carrier, turning with its heading, rather than a tilt per row.
+  int carrier = -1;
+  double heading_rad = 0.0;
 };
 
 struct CalibrationConfig {
@@ -42,8 +49,9 @@ struct CalibrationConfig {
   int max_iterations = 100;
   std::size_t min_rows = 5;   // fewer readings of an LED than this, plus its unknowns: not fitted
   // A survey receiver that tilts (a cart on an uneven floor, a hand): each row's normal
-  // slopes estimated with the LEDs under a zero-mean prior of this sigma, alternating
-  // with the LED fits tilt_passes times. 0: the rows' normals are taken as given.
+  // slopes (or each carrier's, SurveyRow::carrier) estimated with the LEDs under a
+  // zero-mean prior of this sigma, alternating with the LED fits tilt_passes times.
+  // 0: the rows' normals are taken as given.
   double survey_tilt_sigma = 0.0;
   int tilt_passes = 8;
   void validate() const;      // throws ConfigError(file "CalibrationConfig", key)

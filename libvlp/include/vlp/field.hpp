@@ -26,6 +26,10 @@ struct FieldRun {
   // Per row, per map LED: the recording's own blockage flag. Only for scoring: never
   // shown to the estimators.
   std::vector<std::vector<bool>> flagged;
+  // Per row, where the recording has a gyro: the receiver's turn about the vertical since
+  // the previous row (positive from the map's +x towards +y), the gyro's integral
+  // before any bias is taken off (empty: no gyro).
+  std::vector<double> gyro_turn_rad;
 };
 
 struct FieldConfig {
@@ -34,6 +38,12 @@ struct FieldConfig {
   double rate_hz = 1.0;           // of the rows, for the Allan deviation
   double static_tolerance_m = 0.01;  // truth moving less than this: still static
   double ok_error_m = 0.5;        // an ok output further than this from the truth is counted
+  // Turn the tracker's tilt with the run's gyro (Tracker::turn), its rate bias measured
+  // over the first static stretch, as the Allan sigma is.
+  bool use_gyro = true;
+  // With the gyro: calibrate each other run's receiver tilt as one tilt fixed to its
+  // cart (SurveyRow::carrier) rather than a tilt per row.
+  bool survey_carrier_tilt = false;
 };
 
 struct FieldErrors {
@@ -61,6 +71,7 @@ struct FieldRunResult {
   Calibration calibration;
   Eigen::VectorXd allan_sigma;     // per LED, NaN where the run gave none
   std::size_t static_rows = 0;     // of the run's first static stretch
+  bool gyro = false;               // the tracker's tilt turned with the run's gyro
   FieldErrors reference;           // the recording's own solution
   FieldErrors equal;               // ALSQ, R = C_R I (Eq. 15)
   FieldErrors allan;               // ALSQ, R = diag(sigma^2_Allan) (Eq. 22)
