@@ -15,7 +15,9 @@
 # RSS on two topics, and vlp-allan publishes an estimate computed from RSS frame k
 # about 0.3 ms after frame k, so whether frame k's fix used the old or the new sigma
 # depends on which of the two the live vlp-track took first (docs/record-replay.md).
-# Those frames, one per noise estimate that changed a sigma, are left out and counted;
+# Those frames, one per noise estimate that changed a sigma, are left out and counted
+# (and where one of them came out different, that receiver's later fixes, which its
+# online model-error estimate links to it, are held to 1 mm instead of every digit);
 # vlp-allan runs with a publication period longer than the test so that each LED's
 # sigma changes at most once (its first good estimate) instead of every second.
 set -euo pipefail
@@ -80,12 +82,25 @@ verdict=$(jq -n -c --slurpfile live "$scratch/live.jsonl" --slurpfile rep "$scra
     | unique as $raced
   | ($live | map(select(.topic == "vlp/v2/fix") | .message | del(.time_ns))) as $lf
   | ($rep | map(.message | del(.time_ns)) | INDEX(key)) as $rf
-  | [ $lf[] | select($frames[key] != null and (key | IN($raced[]) | not)) ] as $want
-  | { live_fixes: ($lf | length),
-      compared: ($want | length),
+  # A raced frame whose fix came out different fed a different residual to vlp-track'"'"'s
+  # online model-error estimate, which weighs every later fix of that receiver: from
+  # there on its fixes can differ in the last digits, and must agree to 1 mm.
+  | ([ $lf[] | select((key | IN($raced[])) and $rf[key] != null and $rf[key] != .) ]
+     | group_by(.receiver_id) | map({(.[0].receiver_id): (map(.source_time_ns) | min)}) | add // {}) as $diverged
+  | def after: $diverged[.receiver_id] != null and .source_time_ns > $diverged[.receiver_id];
+    [ $lf[] | select($frames[key] != null and (key | IN($raced[]) | not)) ] as $wanted
+  | [ $wanted[] | select(after | not) ] as $want
+  | [ $wanted[] | select(after) ] as $later
+  | def close($r): $r != null and $r.status == .status and $r.leds_used == .leds_used
+      and (($r.x_m - .x_m) | fabs) < 1e-3 and (($r.y_m - .y_m) | fabs) < 1e-3;
+  { live_fixes: ($lf | length),
+      compared: ($wanted | length),
       identical: ([ $want[] | select($rf[key] == .) ] | length),
-      missing: ([ $want[] | select($rf[key] == null) | key ] | .[:5]),
+      exact_expected: ($want | length),
+      missing: ([ $wanted[] | select($rf[key] == null) | key ] | .[:5]),
       different: ([ $want[] | select($rf[key] != null and $rf[key] != .) | key ] | .[:5]),
+      after_divergence: ($later | length),
+      after_divergence_close: ([ $later[] | . as $l | select($l | close($rf[$l | key])) ] | length),
       raced_frames: ($raced | length),
       raced_identical: ([ $lf[] | select(key | IN($raced[])) | select($rf[key] == .) ] | length),
       replayed_without_live_frame: ([ $rf | keys[] | select($frames[.] == null) ] | length) }')
@@ -96,7 +111,9 @@ check() {  # check DESCRIPTION JQ_BOOLEAN
 }
 check "fixes recorded from both receivers at 10 Hz" ".live_fixes >= $((seconds * 2 * 10 * 9 / 10))"
 check "every live fix replayed identically (but the frames that raced a noise update)" \
-  '.identical == .compared and .missing == [] and .different == []'
+  '.identical == .exact_expected and .missing == [] and .different == []'
+check "after a raced frame that differed, that receiver's fixes agree to 1 mm" \
+  '.after_divergence_close == .after_divergence'
 if [[ -n $VLP_ALLAN_ARGS ]]; then
   check "at most one raced frame per LED and receiver" '.raced_frames <= 10'
 fi
