@@ -213,3 +213,34 @@ TEST(FormatMap, CalibratedMapReadsBackTheSame) {
 }
 
 }  // namespace
+
+// The cart itself tilts (its accelerometer tells by how much, row by row) and the
+// receiver sits on it with a mounting tilt of its own: the carrier fit finds the mounting.
+TEST(Calibrate, CarrierTiltIsTheMountingOnTopOfTheMeasuredTilt) {
+  Truth t;
+  for (auto& led : t.real.leds) led.lambertian_order = 1.0;
+  t.real.leds[1].position_m = t.nominal.leds[1].position_m;
+  const Eigen::Vector2d mount(0.04, -0.07);
+  std::vector<vlp::SurveyRow> rows = cart_survey(t.real, Eigen::Vector2d::Zero(), 8);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> g(0.0, 0.05);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  for (auto& r : rows) {
+    r.carrier_slopes = {g(rng), g(rng)};  // the floor under the cart
+    const Eigen::Vector2d w = Eigen::Rotation2Dd(r.heading_rad).toRotationMatrix() * (r.carrier_slopes + mount);
+    const Eigen::Vector3d n = vlp::slope_normal(w.x(), w.y());
+    for (std::size_t i = 0; i < 5; ++i)
+      r.rss[static_cast<Eigen::Index>(i)] =
+          vlp::rss(t.real.leds[i], t.real.receiver.lambertian_order, r.position_m, n) * (1.0 + noise(rng));
+  }
+  vlp::CalibrationConfig c;
+  c.survey_tilt_sigma = 0.2;
+  const vlp::Calibration cal = vlp::calibrate(t.nominal, rows, c);
+  ASSERT_TRUE(cal.ok) << cal.message;
+  ASSERT_EQ(cal.carrier_tilt.count(0), 1u);
+  const Eigen::Vector2d m = cal.carrier_tilt.at(0);
+  std::printf("mounting fitted (%.4f, %.4f), true (%.4f, %.4f)\n", m.x(), m.y(), mount.x(), mount.y());
+  EXPECT_LT((m - mount).norm(), 0.005);
+  for (std::size_t i = 0; i < 5; ++i)
+    EXPECT_LT(std::abs(cal.leds[i].gain / t.real.leds[i].gain - 1.0), 0.01) << cal.leds[i].id;
+}

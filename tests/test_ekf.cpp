@@ -538,3 +538,33 @@ TEST(Ekf, TurnRotatesTheTiltAndItsCovarianceOnly) {
   EXPECT_EQ(level.covariance(), P0);
   EXPECT_EQ(level.state().size(), 4);
 }
+
+TEST(Ekf, ObservedTiltIsAppliedAtTheNextUpdateOnly) {
+  vlp::EkfConfig c;
+  c.estimate_tilt = true;
+  vlp::Ekf ekf(vlp::paper_darkroom(), c);
+  ekf.initialize(fix_at({1.0, 2.0}, 0.1), 0.0);
+  const Eigen::VectorXd unseen = Eigen::VectorXd::Constant(5, std::nan(""));
+  ekf.observe_tilt({0.05, -0.03}, 1e-4);
+  EXPECT_EQ(ekf.tilt(), Eigen::Vector2d::Zero());  // not before the update
+  ekf.update(0.0, unseen);  // no LED: the observation alone
+  EXPECT_NEAR(ekf.tilt().x(), 0.05, 1e-6);
+  EXPECT_NEAR(ekf.tilt().y(), -0.03, 1e-6);
+  EXPECT_NEAR(ekf.covariance()(4, 4), 1e-8, 1e-9);
+  EXPECT_NEAR(ekf.x_m(), 1.0, 1e-12);  // no correlation: the position stays
+  // Consumed: the next update predicts from the observed tilt and applies nothing more.
+  const double observed = ekf.tilt().x();  // 0.05 P / (P + R), P = tilt_sigma^2, R = 1e-8
+  EXPECT_NEAR(observed, 0.05 * 0.01 / (0.01 + 1e-8), 1e-12);
+  ekf.update(1.0, unseen);
+  EXPECT_NEAR(ekf.tilt().x(), observed * std::exp(-1.0 / c.tilt_tau_s), 1e-12);
+  // Before initialisation, it sets the start's tilt; refused input is ignored.
+  vlp::Ekf fresh(vlp::paper_darkroom(), c);
+  fresh.observe_tilt({0.02, 0.01}, 0.005);
+  fresh.initialize(fix_at({1.0, 2.0}, 0.1), 0.0);
+  EXPECT_NEAR(fresh.tilt().x(), 0.02, 1e-15);
+  EXPECT_NEAR(fresh.covariance()(5, 5), 0.005 * 0.005, 1e-15);
+  fresh.observe_tilt({std::nan(""), 0.0}, 0.01);
+  fresh.observe_tilt({0.1, 0.1}, -1.0);
+  fresh.update(0.0, unseen);
+  EXPECT_NEAR(fresh.tilt().x(), 0.02, 1e-15);
+}

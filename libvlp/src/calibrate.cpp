@@ -21,6 +21,7 @@ void CalibrationConfig::validate() const {
   if (!(robust_k > 1.0) || !std::isfinite(robust_k)) fail("robust_k", "must be finite and > 1");
   if (max_iterations < 1) fail("max_iterations", "must be >= 1");
   if (!(survey_tilt_sigma >= 0.0) || !std::isfinite(survey_tilt_sigma)) fail("survey_tilt_sigma", "must be finite and >= 0");
+  if (!(carrier_tilt_sigma > 0.0) || !std::isfinite(carrier_tilt_sigma)) fail("carrier_tilt_sigma", "must be finite and > 0");
   if (tilt_passes < 1) fail("tilt_passes", "must be >= 1");
 }
 
@@ -221,9 +222,9 @@ LedPass fit_leds(const RoomMap& map, const Layout& L, const std::vector<SurveyRo
 }
 
 // The tilt of a group of rows given the LEDs: the slopes t of the receiver normal at
-// heading 0 under a zero-mean prior of sigma_t, row r's normal having the slopes t
-// turned by its heading (a tilt fixed to the carrier; one row with heading 0: that row's
-// own tilt). Each LED's log residual is weighted by its robust scale and Tukey weight (a
+// heading 0 under a zero-mean prior of sigma_t, row r's normal having the slopes
+// (carrier_slopes_r + t) turned by its heading (a tilt fixed to the carrier; one row with
+// heading 0: that row's own tilt). Each LED's log residual is weighted by its robust scale and Tukey weight (a
 // blocked reading cannot tilt the rows).
 Eigen::Vector2d fit_tilt(const std::vector<Led>& leds, const std::vector<double>& scale, double M,
                          const std::vector<SurveyRow>& survey, const std::vector<std::size_t>& rows,
@@ -236,7 +237,7 @@ Eigen::Vector2d fit_tilt(const std::vector<Led>& leds, const std::vector<double>
     r.resize(static_cast<Eigen::Index>(rows.size() * n));
     for (std::size_t k = 0; k < rows.size(); ++k) {
       const SurveyRow& row = survey[rows[k]];
-      const Eigen::Vector2d w = turn[k] * tt;
+      const Eigen::Vector2d w = turn[k] * (row.carrier_slopes + tt);
       const Eigen::Vector3d nrm = slope_normal(w.x(), w.y());
       for (std::size_t i = 0; i < n; ++i) {
         const double P = row.rss[static_cast<Eigen::Index>(i)];
@@ -279,7 +280,8 @@ Eigen::Vector2d fit_tilt(const std::vector<Led>& leds, const std::vector<double>
 // headings turning it), a tilt of its own for a row on none.
 void fit_normals(const std::vector<Led>& leds, const std::vector<double>& scale, double M,
                  const std::vector<SurveyRow>& survey, const std::vector<std::size_t>& use, double sigma_t,
-                 double robust_k, std::vector<Eigen::Vector3d>& normals) {
+                 double carrier_sigma_t, double robust_k, std::vector<Eigen::Vector3d>& normals,
+                 std::map<int, Eigen::Vector2d>* carrier_tilt = nullptr) {
   std::map<int, std::vector<std::size_t>> groups;
   for (const std::size_t r : use) {
     if (survey[r].carrier >= 0 && std::isfinite(survey[r].heading_rad)) {
@@ -292,19 +294,21 @@ void fit_normals(const std::vector<Led>& leds, const std::vector<double>& scale,
   for (const auto& [carrier, rows] : groups) {
     std::vector<double> heading;
     for (const std::size_t r : rows) heading.push_back(survey[r].heading_rad);
-    const Eigen::Vector2d t = fit_tilt(leds, scale, M, survey, rows, heading, sigma_t, robust_k);
+    const Eigen::Vector2d t = fit_tilt(leds, scale, M, survey, rows, heading, carrier_sigma_t, robust_k);
+    if (carrier_tilt) (*carrier_tilt)[carrier] = t;
     for (std::size_t k = 0; k < rows.size(); ++k) {
-      const Eigen::Vector2d w = Eigen::Rotation2Dd(heading[k]).toRotationMatrix() * t;
+      const Eigen::Vector2d w = Eigen::Rotation2Dd(heading[k]).toRotationMatrix() * (survey[rows[k]].carrier_slopes + t);
       normals[rows[k]] = slope_normal(w.x(), w.y());
     }
   }
 }
 
-// The LEDs from the rows `use`, alternating with each row's tilt when sigma_t > 0 (block
-// coordinate descent on the joint robust cost: each half-step lowers it).
+// The LEDs from the rows `use`, alternating with each row's (or carrier's) tilt when
+// sigma_t > 0 (block coordinate descent on the joint robust cost: each half-step lowers
+// it); the carriers' tilts in carrier_tilt when given.
 LedPass calibrate_rows(const RoomMap& map, const Layout& L, const std::vector<SurveyRow>& survey,
                        const std::vector<std::size_t>& use, std::vector<Eigen::Vector3d>& normals,
-                       const CalibrationConfig& c) {
+                       const CalibrationConfig& c, std::map<int, Eigen::Vector2d>* carrier_tilt = nullptr) {
   LedPass pass = fit_leds(map, L, survey, use, normals, nullptr, c);
   if (!(c.survey_tilt_sigma > 0.0)) return pass;
   const double M = map.receiver.lambertian_order;
@@ -312,7 +316,8 @@ LedPass calibrate_rows(const RoomMap& map, const Layout& L, const std::vector<Su
     std::vector<double> scale(map.leds.size(), 0.0);
     for (std::size_t i = 0; i < map.leds.size(); ++i)
       if (pass.fits[i].ok) scale[i] = pass.fits[i].sigma;
-    fit_normals(pass.leds, scale, M, survey, use, c.survey_tilt_sigma, c.robust_k, normals);
+    fit_normals(pass.leds, scale, M, survey, use, c.survey_tilt_sigma, c.carrier_tilt_sigma, c.robust_k, normals,
+                carrier_tilt);
     pass = fit_leds(map, L, survey, use, normals, &pass, c);
   }
   return pass;
@@ -336,7 +341,7 @@ Calibration calibrate(const RoomMap& map, const std::vector<SurveyRow>& survey, 
     if (row.rss.size() == n_leds && row.position_m.allFinite()) all_rows.push_back(r);
   }
   std::vector<Eigen::Vector3d> fitted_normals = normals;
-  const LedPass pass = calibrate_rows(map, L, survey, all_rows, fitted_normals, config);
+  const LedPass pass = calibrate_rows(map, L, survey, all_rows, fitted_normals, config, &cal.carrier_tilt);
 
   // Cross-validated model error: contiguous blocks of rows, each predicted by a
   // calibration on the others (its rows' tilt fitted to them as the tracker would).
@@ -354,7 +359,8 @@ Calibration calibrate(const RoomMap& map, const std::vector<SurveyRow>& survey, 
     // The held-out rows' tilt fitted to them alone, as the tracker would.
     std::vector<Eigen::Vector3d> test_normals = normals;
     if (config.survey_tilt_sigma > 0.0)
-      fit_normals(part.leds, scale, M, survey, test, config.survey_tilt_sigma, config.robust_k, test_normals);
+      fit_normals(part.leds, scale, M, survey, test, config.survey_tilt_sigma, config.carrier_tilt_sigma,
+                  config.robust_k, test_normals);
     for (const std::size_t r : test) {
       const Eigen::Vector3d& n = test_normals[r];
       for (std::size_t i = 0; i < map.leds.size(); ++i) {

@@ -124,6 +124,11 @@ void Ekf::initialize(const Fix& fix, double t_s) {
     const Eigen::Vector3d& m = map_.receiver.normal;
     s_.segment<2>(kTilt) = fix.tilt.allFinite() ? fix.tilt : Eigen::Vector2d(m.x() / m.z(), m.y() / m.z());
     P_.block<2, 2>(kTilt, kTilt) = Eigen::Matrix2d::Identity() * (config_.tilt_sigma * config_.tilt_sigma);
+    if (pending_tilt_) {  // a tilt measured at this time: the start's
+      s_.segment<2>(kTilt) = pending_tilt_->first;
+      P_.block<2, 2>(kTilt, kTilt) = Eigen::Matrix2d::Identity() * (pending_tilt_->second * pending_tilt_->second);
+      pending_tilt_.reset();
+    }
   }
   t_ = t_s;
   initialized_ = true;
@@ -147,6 +152,11 @@ void Ekf::turn(double turn_rad) {
   // P <- T P T^T with T = diag(I_4, Rz): only the tilt rows and columns change.
   P_.middleRows<2>(kTilt) = (Rz * P_.middleRows<2>(kTilt)).eval();
   P_.middleCols<2>(kTilt) = (P_.middleCols<2>(kTilt) * Rz.transpose()).eval();
+}
+
+void Ekf::observe_tilt(const Eigen::Vector2d& z, double sigma) {
+  if (!config_.estimate_tilt || !z.allFinite() || !std::isfinite(sigma) || !(sigma > 0.0)) return;
+  pending_tilt_ = std::make_pair(z, sigma);
 }
 
 bool Ekf::constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
@@ -194,6 +204,7 @@ bool Ekf::constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& h
 
 TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& sigma,
                       const std::optional<Eigen::Vector2d>& start) {
+  const auto tilt_obs = std::exchange(pending_tilt_, std::nullopt);  // this update's, whatever it does
   const auto n_leds = static_cast<Eigen::Index>(map_.leds.size());
   if (rss.size() != n_leds)
     return make_step(TrackStatus::bad_input, "rss has " + std::to_string(rss.size()) +
@@ -234,6 +245,18 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
     P_ = (0.5 * (P_ + P_.transpose())).eval();
   }
   t_ = t_s;
+  if (tilt_obs) {
+    // H = [0 I] on the tilt slopes; Joseph form, so that P stays symmetric positive definite.
+    const auto [z, sd] = *tilt_obs;
+    const Eigen::Matrix2d S = P_.block<2, 2>(kTilt, kTilt) + sd * sd * Eigen::Matrix2d::Identity();
+    const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 6, 2> PHt = P_.middleCols<2>(kTilt);
+    const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 6, 2> K = PHt * S.inverse();
+    s_ += K * (z - s_.segment<2>(kTilt));
+    Covariance IKH = Covariance::Identity(n, n);
+    IKH.middleCols<2>(kTilt) -= K;
+    P_ = IKH * P_ * IKH.transpose() + sd * sd * K * K.transpose();
+    P_ = (0.5 * (P_ + P_.transpose())).eval();
+  }
   const State s0 = s_;
   Covariance P0 = P_;
 

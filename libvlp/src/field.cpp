@@ -1,8 +1,10 @@
 #include "vlp/field.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "vlp/allan.hpp"
 #include "vlp/alsq.hpp"
@@ -112,6 +114,15 @@ std::vector<double> unbiased_turns(const FieldRun& run, std::size_t static_rows)
   return out;
 }
 
+// The run's rows carry the carrier's tilt and their heading in the map is known.
+bool accel_usable(const FieldRun& run, const FieldConfig& c) {
+  return c.use_gyro && c.use_accel && run.accel_slopes.size() == run.t_s.size() &&
+         run.gyro_turn_rad.size() == run.t_s.size() && std::isfinite(run.initial_heading_rad);
+}
+
+// A vector of the carrier's frame in the map's at heading h.
+Eigen::Vector2d to_map(double h, const Eigen::Vector2d& v) { return Eigen::Rotation2Dd(h).toRotationMatrix() * v; }
+
 }  // namespace
 
 FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& runs, const FieldConfig& config) {
@@ -124,21 +135,31 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
     res.name = run.name;
     res.description = run.description;
 
-    // Calibration on every other run (leave this one out); with a gyro, each run is one
-    // carrier whose heading is the gyro's integral.
+    // Calibration on every other run (leave this one out). With a gyro, each run is one
+    // carrier whose heading is the gyro's integral; with the accelerometer and a known
+    // start heading too, all runs are the one cart, its measured tilt plus the receiver's
+    // mounting on it (fitted: the carrier tilt).
     std::vector<SurveyRow> survey;
     for (std::size_t j = 0; j < runs.size(); ++j) {
       if (j == k) continue;
       res.calibrated_on += (res.calibrated_on.empty() ? "" : ", ") + runs[j].name;
       const std::vector<double> turns_j =
           config.use_gyro ? unbiased_turns(runs[j], static_row_count(runs[j], config)) : std::vector<double>{};
-      double heading = 0.0;
+      const bool accel_j = accel_usable(runs[j], config);
+      double heading = accel_j ? runs[j].initial_heading_rad : 0.0;
       for (std::size_t r = 0; r < runs[j].rss.size(); ++r) {
         SurveyRow s;
         s.position_m << runs[j].truth_m[r], nominal.receiver.height_m;
         s.rss = runs[j].rss[r];
         s.normal = nominal.receiver.normal;
-        if (config.survey_carrier_tilt && !turns_j.empty()) {
+        if (accel_j) {
+          heading += turns_j[r];
+          s.carrier = 0;
+          s.heading_rad = heading;
+          s.carrier_slopes = runs[j].accel_slopes[r];
+          const Eigen::Vector2d w = to_map(heading, s.carrier_slopes);
+          s.normal = slope_normal(w.x(), w.y());
+        } else if (config.survey_carrier_tilt && !turns_j.empty()) {
           heading += turns_j[r];
           s.carrier = static_cast<int>(j);
           s.heading_rad = heading;
@@ -156,6 +177,9 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
     res.allan_sigma = static_allan_sigma(run, n_leds, config, res.static_rows);
     const std::vector<double> turns = config.use_gyro ? unbiased_turns(run, res.static_rows) : std::vector<double>{};
     res.gyro = !turns.empty();
+    const auto mount = res.calibration.carrier_tilt.find(0);
+    res.accel = accel_usable(run, config) && mount != res.calibration.carrier_tilt.end();
+    double heading = run.initial_heading_rad;
 
     AlsqConfig alsq = config.tracker.alsq;
     alsq.estimate_tilt = config.tracker.ekf.estimate_tilt;  // as the tracker
@@ -176,14 +200,28 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
       const Eigen::Vector2d& truth = run.truth_m[r];
       const Eigen::Vector2d ref = r < run.reference_m.size() ? run.reference_m[r] : Eigen::Vector2d::Constant(std::nan(""));
       t.reference.add(ref.allFinite(), ref, Eigen::Matrix2d::Constant(std::nan("")), false, truth, map, config.ok_error_m);
-      add_fix(t.equal, solver.solve(rss), truth);
-      add_fix(t.allan, solver.solve(rss, res.allan_sigma), truth);
-      const Fix mf = solver.solve(rss, observation_sigma(rss, model_error.sigma_or_estimate(res.allan_sigma),
-                                                         model_error.model_error()));
+      if (res.accel) heading += turns[r];
+      // With the accelerometer the tilt of this row is known: the fixes take it as given.
+      std::optional<PositionSolver> known;
+      Eigen::Vector2d tilt = Eigen::Vector2d::Constant(std::nan(""));
+      if (res.accel) {
+        tilt = to_map(heading, run.accel_slopes[r] + mount->second);
+        RoomMap row_map = map;
+        row_map.receiver.normal = slope_normal(tilt.x(), tilt.y());
+        AlsqConfig row_alsq = alsq;
+        row_alsq.estimate_tilt = false;
+        known.emplace(row_map, row_alsq);
+      }
+      const PositionSolver& fixer = known ? *known : solver;
+      add_fix(t.equal, fixer.solve(rss), truth);
+      add_fix(t.allan, fixer.solve(rss, res.allan_sigma), truth);
+      const Fix mf = fixer.solve(rss, observation_sigma(rss, model_error.sigma_or_estimate(res.allan_sigma),
+                                                        model_error.model_error()));
       model_error.add(mf, rss, res.allan_sigma);
       add_fix(t.model, mf, truth);
 
       if (!turns.empty()) tracker.turn(turns[r]);
+      if (res.accel) tracker.observe_tilt(tilt, config.accel_tilt_sigma);
       TrackerOutput out = tracker.step(run.t_s[r] - run.t_s.front(), rss);
       t.track.add(out.have_track, out.position_m, out.covariance.topLeftCorner<2, 2>(),
                   out.step.status == TrackStatus::ok, truth, map, config.ok_error_m);

@@ -67,5 +67,10 @@ check "model-error R no worse than equal weights on every run" \
 check "each run's gyro turns the tracker's tilt" "jq -e 'all(.runs[]; .gyro)' $work/field.json >/dev/null"
 "$vlp" eval field "$data" --no-gyro --json >"$work/nogyro.json" 2>/dev/null
 check "--no-gyro: no run uses it" "jq -e 'all(.runs[]; .gyro | not)' $work/nogyro.json >/dev/null"
+"$vlp" eval field "$data" --accel --json >"$work/accel.json" 2>/dev/null
+check "--accel: every run's tilt from its accelerometer, on a calibrated mounting" \
+  "jq -e 'all(.runs[]; .accel and (.mount_tilt_deg | length) == 2) and ([.runs[] | select(.accel)] | length) == 3' $work/accel.json >/dev/null"
+check "--accel: no position outside the room, one for every row" \
+  "jq -e 'all(.runs[]; .track.outside_room == 0 and .track.without_position == 0)' $work/accel.json >/dev/null"
 check "blockage counted against the authors' flags" "jq -e '.runs[0].blockage.flagged == 34' $work/field.json >/dev/null"
 exit $fail

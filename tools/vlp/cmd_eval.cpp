@@ -211,6 +211,10 @@ const Registrar reg{"eval", "Reproduce the paper's studies and check against the
   field->add_option("--tilt-tau", f->tilt_tau_s, "Tracker: correlation time of the receiver tilt, s");
   field->add_flag("--gyro,!--no-gyro", f->gyro,
                   "Turn the tracker's tilt with each run's gyro (its *_imu.txt; default when there is one)");
+  field->add_flag("--accel", f->accel,
+                  "With the gyro: the tilt from each run's accelerometer and start heading (its *.yaml), plus the "
+                  "receiver's mounting calibrated on the other runs");
+  field->add_option("--accel-tilt-sigma", f->accel_tilt_sigma, "Tracker: sigma (slope) of each row's tilt from the accelerometer");
   field->add_flag("--survey-carrier", f->survey_carrier,
                   "With the gyro: calibrate each run's receiver tilt as one tilt fixed to its cart, turning with it");
   field->add_option("--accel-noise", f->accel_noise_mps2, "Tracker: white acceleration, m/s^2/sqrt(Hz)");

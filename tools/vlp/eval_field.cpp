@@ -1,5 +1,7 @@
 #include "eval_field.hpp"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -128,6 +130,73 @@ std::vector<double> gyro_turns(const std::vector<std::vector<std::vector<double>
   return {};
 }
 
+// The runs' OB_GINS configs (*.yaml beside them, the README's table): per VLP file, the
+// initial heading (`initatt`'s yaw) and the IMU's yaw on the carrier (`bodyangle`'s),
+// in radians. Only these three keys are read, each a one-line value.
+struct RunConfig {
+  double initial_heading_rad = std::numeric_limits<double>::quiet_NaN();
+  double imu_yaw_rad = std::numeric_limits<double>::quiet_NaN();
+};
+std::map<std::string, RunConfig> read_run_configs(const fs::path& dir) {
+  std::map<std::string, RunConfig> out;
+  const auto third = [](const std::string& line) {  // "key: [a, b, c]  # ..." -> c
+    const auto open = line.find('['), close = line.find(']');
+    if (open == std::string::npos || close == std::string::npos || close < open) return std::nan("");
+    std::stringstream ss(line.substr(open + 1, close - open - 1));
+    std::string a, b, c;
+    if (!std::getline(ss, a, ',') || !std::getline(ss, b, ',') || !std::getline(ss, c, ',')) return std::nan("");
+    try {
+      return std::stod(c) * std::numbers::pi / 180.0;
+    } catch (const std::exception&) {
+      return std::nan("");
+    }
+  };
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (!e.is_regular_file() || e.path().extension() != ".yaml") continue;
+    std::ifstream in(e.path());
+    std::string line, vlp;
+    RunConfig rc;
+    while (std::getline(in, line)) {
+      const std::string key = line.substr(0, line.find(':'));
+      if (key == "vlpfile") {
+        const auto q1 = line.find('"'), q2 = line.rfind('"');
+        if (q1 != std::string::npos && q2 > q1) vlp = fs::path(line.substr(q1 + 1, q2 - q1 - 1)).filename().string();
+      } else if (key == "initatt") {
+        rc.initial_heading_rad = third(line);
+      } else if (key == "bodyangle") {
+        rc.imu_yaw_rad = third(line);
+      }
+    }
+    if (!vlp.empty()) out[vlp] = rc;
+  }
+  return out;
+}
+
+// Per row: the carrier's tilt slopes from the mean specific force over the second about
+// the row (cart accelerations average out), the IMU's axes turned by its yaw on the
+// carrier into the carrier's (forward, right); the normal leans against the force's
+// horizontal part. Empty when no IMU file spans the rows.
+std::vector<Eigen::Vector2d> accel_slopes(const std::vector<std::vector<std::vector<double>>>& imus,
+                                          const std::vector<double>& t, double imu_yaw_rad) {
+  if (t.empty() || !std::isfinite(imu_yaw_rad)) return {};
+  const Eigen::Matrix2d Cbv = Eigen::Rotation2Dd(imu_yaw_rad).toRotationMatrix();
+  for (const auto& imu : imus) {
+    if (imu.empty() || imu.front().size() < 7 || imu.front()[0] > t.front() || imu.back()[0] < t.back()) continue;
+    std::vector<Eigen::Vector2d> out;
+    std::size_t lo = 0;
+    for (const double tr : t) {
+      while (lo < imu.size() && imu[lo][0] <= tr - 0.5) ++lo;
+      Eigen::Vector3d f = Eigen::Vector3d::Zero();
+      for (std::size_t k = lo; k < imu.size() && imu[k][0] <= tr + 0.5; ++k)
+        if (imu[k].size() >= 7) f += Eigen::Vector3d(imu[k][1], imu[k][2], imu[k][3]);
+      if (!(std::abs(f.z()) > 0.0)) return {};
+      out.push_back(-(Cbv * f.head<2>()) / std::abs(f.z()));
+    }
+    return out;
+  }
+  return {};
+}
+
 std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
   if (!fs::is_directory(dir)) throw std::runtime_error(dir.string() + ": not a directory");
   std::vector<fs::path> vlp_files, truth_files, imu_files;
@@ -140,6 +209,7 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
   }
   std::vector<std::vector<std::vector<double>>> imus;
   for (const auto& f : imu_files) imus.push_back(read_table(f));
+  const auto configs = read_run_configs(dir);
   std::sort(vlp_files.begin(), vlp_files.end());
   if (vlp_files.empty()) throw std::runtime_error(dir.string() + ": no VLP_*.txt runs");
   std::vector<std::vector<std::vector<double>>> truths;
@@ -186,9 +256,20 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
       run.reference_m.emplace_back(row[1], row[2]);
     }
     run.gyro_turn_rad = gyro_turns(imus, run.t_s);
+    if (const auto c = configs.find(run.name); c != configs.end()) {
+      run.accel_slopes = accel_slopes(imus, run.t_s, c->second.imu_yaw_rad);
+      run.initial_heading_rad = c->second.initial_heading_rad;
+    }
     runs.push_back(std::move(run));
   }
   return runs;
+}
+
+// The receiver's mounting on the cart, as calibrated (degrees about the carrier's axes).
+nlohmann::json mount_deg(const FieldRunResult& r) {
+  const auto m = r.calibration.carrier_tilt.find(0);
+  if (!r.accel || m == r.calibration.carrier_tilt.end()) return nullptr;
+  return {std::atan(m->second.x()) * 180.0 / std::numbers::pi, std::atan(m->second.y()) * 180.0 / std::numbers::pi};
 }
 
 nlohmann::json to_json(const FieldErrors& e) {
@@ -245,6 +326,8 @@ int run_field(const FieldOptions& o) {
   cfg.tracker.ekf.tilt_tau_s = o.tilt_tau_s;
   cfg.use_gyro = o.gyro;
   cfg.survey_carrier_tilt = o.survey_carrier;
+  cfg.use_accel = o.accel;
+  cfg.accel_tilt_sigma = o.accel_tilt_sigma;
   cfg.tracker.ekf.accel_noise_mps2 = o.accel_noise_mps2;
   const std::vector<FieldRun> runs = read_runs(dir, map);
   const FieldStudy st = run_field_study(map, runs, cfg);
@@ -253,7 +336,7 @@ int run_field(const FieldOptions& o) {
     nlohmann::json jr = nlohmann::json::array();
     for (const auto& r : st.runs)
       jr.push_back({{"run", r.name}, {"description", r.description}, {"calibrated_on", r.calibrated_on},
-                    {"static_rows", r.static_rows}, {"gyro", r.gyro}, {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
+                    {"static_rows", r.static_rows}, {"gyro", r.gyro}, {"accel", r.accel}, {"mount_tilt_deg", mount_deg(r)}, {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
                     {"allan", to_json(r.allan)}, {"model_error", to_json(r.model)}, {"track", to_json(r.track)},
                     {"blockage", {{"flagged", r.blockage.flagged}, {"detected", r.blockage.detected},
                                   {"unflagged", r.blockage.unflagged}, {"false_alarms", r.blockage.false_alarms}}}});
@@ -273,7 +356,9 @@ int run_field(const FieldOptions& o) {
     const std::string title = r.name + (r.description.empty() ? "" : " (" + r.description + ")") + ": " +
                               std::to_string(r.equal.rows) + " rows, calibrated on " + r.calibrated_on +
                               "; Allan sigma from the first " + std::to_string(r.static_rows) + " static rows" +
-                              (r.gyro ? "; tilt turned with its gyro" : "");
+                              (r.accel  ? "; tilt from its accelerometer and gyro"
+                               : r.gyro ? "; tilt turned with its gyro"
+                                        : "");
     print_block(title.c_str(), r.reference, r.equal, r.allan, r.model, r.track, r.blockage);
   }
   print_block("all runs", st.reference, st.equal, st.allan, st.model, st.track, st.blockage);

@@ -10,6 +10,8 @@ struct FieldOptions {
   double survey_tilt_sigma = 0.05;  // per-row tilt of the calibration runs (0: level)
   double tilt_sigma = 0.1, tilt_tau_s = 5.0, accel_noise_mps2 = 2.0;
   bool gyro = true;  // turn the tracker's tilt with the runs' gyro (*_imu.txt) where they have one
+  bool accel = false;  // the tilt from the runs' accelerometer, gyro and start heading where they have them
+  double accel_tilt_sigma = 0.02;  // of each row's tilt from the accelerometer, slope
   bool survey_carrier = false;  // calibrate one tilt per run, turning with its gyro
   bool json = false;
 };

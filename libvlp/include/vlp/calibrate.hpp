@@ -20,6 +20,7 @@
 // understate it, most with many constants: a fit follows its own survey's noise.
 #include <Eigen/Core>
 #include <cstddef>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,10 @@ struct SurveyRow {
   // the carrier, turning with its heading, rather than a tilt per row.
   int carrier = -1;
   double heading_rad = 0.0;
+  // The carrier's own tilt at this row, measured (an accelerometer's), in the carrier's
+  // frame (the map's x and y axes at heading 0, turned with the heading): the fitted
+  // carrier tilt, the receiver's mounting on the carrier, adds to it.
+  Eigen::Vector2d carrier_slopes = Eigen::Vector2d::Zero();
 };
 
 struct CalibrationConfig {
@@ -53,6 +58,9 @@ struct CalibrationConfig {
   // zero-mean prior of this sigma, alternating with the LED fits tilt_passes times.
   // 0: the rows' normals are taken as given.
   double survey_tilt_sigma = 0.0;
+  // The prior sigma of a carrier's tilt (the receiver's mounting on it: many rows
+  // determine it, so the prior is weak).
+  double carrier_tilt_sigma = 0.2;
   int tilt_passes = 8;
   void validate() const;      // throws ConfigError(file "CalibrationConfig", key)
 };
@@ -76,6 +84,7 @@ struct Calibration {
   RoomMap map;                 // the input map with the fitted constants and model errors
   std::vector<LedFit> leds;    // per map LED
   std::vector<Eigen::Vector2d> row_tilt;  // per usable survey row: the normal's slopes used
+  std::map<int, Eigen::Vector2d> carrier_tilt;  // per carrier: the fitted tilt in its frame
   bool ok = false;             // every LED seen in the survey was fitted
   std::string message;
 };

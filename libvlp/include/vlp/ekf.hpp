@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <optional>
+#include <utility>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -112,6 +113,13 @@ class Ekf {
   // Nothing changes without tilt states, before initialisation or for a non-finite turn.
   void turn(double turn_rad);
 
+  // A measurement of the tilt slopes (map frame) at the time of the next update, e.g. an
+  // accelerometer's gravity direction turned into the map by the carrier's heading,
+  // with standard deviation sigma per slope: that update applies it after its
+  // prediction, before the LEDs (a linear Kalman update of the tilt states). Ignored
+  // without tilt states, or when z or sigma is not finite or sigma <= 0.
+  void observe_tilt(const Eigen::Vector2d& z, double sigma);
+
   // Keeps the position inside the box [lo, hi] (the room): a state outside it is
   // projected onto the nearest wall in the metric of P (velocity moves with it), the
   // estimate-projection method of Simon & Chia (2002). True when it had to move.
@@ -147,6 +155,7 @@ class Ekf {
   std::vector<double> maneuver_chi2_;  // by number of LEDs
   bool initialized_ = false;
   double t_ = 0.0;
+  std::optional<std::pair<Eigen::Vector2d, double>> pending_tilt_;  // observe_tilt for the next update
   State s_;
   Covariance P_;
 };

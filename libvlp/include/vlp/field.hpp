@@ -30,6 +30,12 @@ struct FieldRun {
   // the previous row (positive from the map's +x towards +y), the gyro's integral
   // before any bias is taken off (empty: no gyro).
   std::vector<double> gyro_turn_rad;
+  // Per row, where the recording has an accelerometer: the carrier's tilt slopes in its
+  // own frame (x forward, y to the side the heading turns towards), from the gravity
+  // direction; and the carrier's heading at the first row (NaN: not known), which with
+  // the gyro's turns puts that tilt into the map frame.
+  std::vector<Eigen::Vector2d> accel_slopes;
+  double initial_heading_rad = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct FieldConfig {
@@ -44,6 +50,13 @@ struct FieldConfig {
   // With the gyro: calibrate each other run's receiver tilt as one tilt fixed to its
   // cart (SurveyRow::carrier) rather than a tilt per row.
   bool survey_carrier_tilt = false;
+  // With the gyro, the accelerometer and a known initial heading: the receiver's tilt is
+  // the carrier's (measured) plus its mounting on the carrier, calibrated on the other
+  // runs as one carrier (the same cart); the fixes take it as known and the tracker
+  // observes it every row with this sigma per slope (Tracker::observe_tilt). Off by
+  // default: on the shared runs it wins on two and loses on the clean one (README).
+  bool use_accel = false;
+  double accel_tilt_sigma = 0.02;
 };
 
 struct FieldErrors {
@@ -72,6 +85,7 @@ struct FieldRunResult {
   Eigen::VectorXd allan_sigma;     // per LED, NaN where the run gave none
   std::size_t static_rows = 0;     // of the run's first static stretch
   bool gyro = false;               // the tracker's tilt turned with the run's gyro
+  bool accel = false;              // and observed from its accelerometer and the calibrated mounting
   FieldErrors reference;           // the recording's own solution
   FieldErrors equal;               // ALSQ, R = C_R I (Eq. 15)
   FieldErrors allan;               // ALSQ, R = diag(sigma^2_Allan) (Eq. 22)

@@ -70,6 +70,10 @@ class Imm {
 
   // Ekf::turn on every model, then the combination again.
   void turn(double turn_rad);
+  // Ekf::observe_tilt on every model (applied at the next update).
+  void observe_tilt(const Eigen::Vector2d& z, double sigma) {
+    for (Ekf& m : models_) m.observe_tilt(z, sigma);
+  }
 
   // Ekf::constrain_position on every model, then the combination again.
   bool constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi);

@@ -72,6 +72,9 @@ class Tracker {
   // The receiver turned by turn_rad about the vertical since the last frame (Ekf::turn):
   // call before the frame's step when a gyro or odometry tells the heading.
   void turn(double turn_rad) { filter_.turn(turn_rad); }
+  // A measurement of the tilt slopes for the next frame (Ekf::observe_tilt): call before
+  // that frame's step, e.g. with an accelerometer's tilt turned into the map frame.
+  void observe_tilt(const Eigen::Vector2d& slopes, double sigma) { filter_.observe_tilt(slopes, sigma); }
   // Forget the track (not the noise estimates): the next frame starts a new one.
   void restart();
 
