@@ -224,8 +224,8 @@ LedPass fit_leds(const RoomMap& map, const Layout& L, const std::vector<SurveyRo
 // The tilt of a group of rows given the LEDs: the slopes t of the receiver normal at
 // heading 0 under a zero-mean prior of sigma_t, row r's normal having the slopes
 // (carrier_slopes_r + t) turned by its heading (a tilt fixed to the carrier; one row with
-// heading 0: that row's own tilt). Each LED's log residual is weighted by its robust scale and Tukey weight (a
-// blocked reading cannot tilt the rows).
+// heading 0: that row's own tilt). Each LED's log residual is weighted by its robust
+// scale and Tukey weight (a blocked reading cannot tilt the rows).
 Eigen::Vector2d fit_tilt(const std::vector<Led>& leds, const std::vector<double>& scale, double M,
                          const std::vector<SurveyRow>& survey, const std::vector<std::size_t>& rows,
                          const std::vector<double>& heading, double sigma_t, double robust_k) {

@@ -115,19 +115,27 @@ std::map<std::string, std::string> readme_descriptions(const fs::path& dir) {
 // imu_type 3). The turn about the down axis is the heading change from North (x) towards
 // East (y). Per row: the sum of the increments since the previous row, from the IMU file
 // that spans the rows; empty when none does.
-std::vector<double> gyro_turns(const std::vector<std::vector<std::vector<double>>>& imus, const std::vector<double>& t) {
-  if (t.empty()) return {};
-  for (const auto& imu : imus) {
-    if (imu.empty() || imu.front().size() < 7 || imu.front()[0] > t.front() || imu.back()[0] < t.back()) continue;
-    std::vector<double> turn(t.size(), 0.0);
-    std::size_t k = 0;
-    while (k < imu.size() && imu[k][0] <= t.front()) ++k;
-    for (std::size_t r = 1; r < t.size(); ++r)
-      for (; k < imu.size() && imu[k][0] <= t[r]; ++k)
-        if (imu[k].size() >= 7) turn[r] += imu[k][6] * std::numbers::pi / 180.0;
-    return turn;
-  }
-  return {};
+using ImuTable = std::vector<std::vector<double>>;
+
+// The IMU file whose samples span the rows' times t (nullptr: none does).
+const ImuTable* spanning_imu(const std::vector<ImuTable>& imus, const std::vector<double>& t) {
+  if (t.empty()) return nullptr;
+  for (const auto& imu : imus)
+    if (!imu.empty() && imu.front().size() >= 7 && imu.front()[0] <= t.front() && imu.back()[0] >= t.back())
+      return &imu;
+  return nullptr;
+}
+
+std::vector<double> gyro_turns(const std::vector<ImuTable>& imus, const std::vector<double>& t) {
+  const ImuTable* imu = spanning_imu(imus, t);
+  if (!imu) return {};
+  std::vector<double> turn(t.size(), 0.0);
+  std::size_t k = 0;
+  while (k < imu->size() && (*imu)[k][0] <= t.front()) ++k;
+  for (std::size_t r = 1; r < t.size(); ++r)
+    for (; k < imu->size() && (*imu)[k][0] <= t[r]; ++k)
+      if ((*imu)[k].size() >= 7) turn[r] += (*imu)[k][6] * std::numbers::pi / 180.0;
+  return turn;
 }
 
 // The runs' OB_GINS configs (*.yaml beside them, the README's table): per VLP file, the
@@ -176,25 +184,22 @@ std::map<std::string, RunConfig> read_run_configs(const fs::path& dir) {
 // the row (cart accelerations average out), the IMU's axes turned by its yaw on the
 // carrier into the carrier's (forward, right); the normal leans against the force's
 // horizontal part. Empty when no IMU file spans the rows.
-std::vector<Eigen::Vector2d> accel_slopes(const std::vector<std::vector<std::vector<double>>>& imus,
-                                          const std::vector<double>& t, double imu_yaw_rad) {
-  if (t.empty() || !std::isfinite(imu_yaw_rad)) return {};
+std::vector<Eigen::Vector2d> accel_slopes(const std::vector<ImuTable>& imus, const std::vector<double>& t,
+                                          double imu_yaw_rad) {
+  const ImuTable* imu = spanning_imu(imus, t);
+  if (!imu || !std::isfinite(imu_yaw_rad)) return {};
   const Eigen::Matrix2d Cbv = Eigen::Rotation2Dd(imu_yaw_rad).toRotationMatrix();
-  for (const auto& imu : imus) {
-    if (imu.empty() || imu.front().size() < 7 || imu.front()[0] > t.front() || imu.back()[0] < t.back()) continue;
-    std::vector<Eigen::Vector2d> out;
-    std::size_t lo = 0;
-    for (const double tr : t) {
-      while (lo < imu.size() && imu[lo][0] <= tr - 0.5) ++lo;
-      Eigen::Vector3d f = Eigen::Vector3d::Zero();
-      for (std::size_t k = lo; k < imu.size() && imu[k][0] <= tr + 0.5; ++k)
-        if (imu[k].size() >= 7) f += Eigen::Vector3d(imu[k][1], imu[k][2], imu[k][3]);
-      if (!(std::abs(f.z()) > 0.0)) return {};
-      out.push_back(-(Cbv * f.head<2>()) / std::abs(f.z()));
-    }
-    return out;
+  std::vector<Eigen::Vector2d> out;
+  std::size_t lo = 0;
+  for (const double tr : t) {
+    while (lo < imu->size() && (*imu)[lo][0] <= tr - 0.5) ++lo;
+    Eigen::Vector3d f = Eigen::Vector3d::Zero();
+    for (std::size_t k = lo; k < imu->size() && (*imu)[k][0] <= tr + 0.5; ++k)
+      if ((*imu)[k].size() >= 7) f += Eigen::Vector3d((*imu)[k][1], (*imu)[k][2], (*imu)[k][3]);
+    if (!(std::abs(f.z()) > 0.0)) return {};
+    out.push_back(-(Cbv * f.head<2>()) / std::abs(f.z()));
   }
-  return {};
+  return out;
 }
 
 std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
@@ -207,7 +212,7 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
     if (name.rfind("ground_truth_", 0) == 0) truth_files.push_back(e.path());
     if (name.size() > 8 && name.compare(name.size() - 8, 8, "_imu.txt") == 0) imu_files.push_back(e.path());
   }
-  std::vector<std::vector<std::vector<double>>> imus;
+  std::vector<ImuTable> imus;
   for (const auto& f : imu_files) imus.push_back(read_table(f));
   const auto configs = read_run_configs(dir);
   std::sort(vlp_files.begin(), vlp_files.end());
@@ -336,7 +341,8 @@ int run_field(const FieldOptions& o) {
     nlohmann::json jr = nlohmann::json::array();
     for (const auto& r : st.runs)
       jr.push_back({{"run", r.name}, {"description", r.description}, {"calibrated_on", r.calibrated_on},
-                    {"static_rows", r.static_rows}, {"gyro", r.gyro}, {"accel", r.accel}, {"mount_tilt_deg", mount_deg(r)}, {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
+                    {"static_rows", r.static_rows}, {"gyro", r.gyro}, {"accel", r.accel},
+                    {"mount_tilt_deg", mount_deg(r)}, {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
                     {"allan", to_json(r.allan)}, {"model_error", to_json(r.model)}, {"track", to_json(r.track)},
                     {"blockage", {{"flagged", r.blockage.flagged}, {"detected", r.blockage.detected},
                                   {"unflagged", r.blockage.unflagged}, {"false_alarms", r.blockage.false_alarms}}}});

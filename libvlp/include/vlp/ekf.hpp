@@ -7,9 +7,9 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <optional>
-#include <utility>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "vlp/alsq.hpp"
