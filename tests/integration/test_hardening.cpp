@@ -116,7 +116,15 @@ class Honest {
         fix_in_(p_),
         noise_in_(p_),
         leds_(map_.leds.size()),
-        adc_(330, 2048) {}
+        adc_(330, 2048),
+        rss_ready_(rss_in_.get()),
+        fix_ready_(fix_in_.get()),
+        noise_ready_(noise_in_.get()),
+        ws_(p_) {
+    ws_.attach(rss_ready_.get(), 0);
+    ws_.attach(fix_ready_.get(), 1);
+    ws_.attach(noise_ready_.get(), 2);
+  }
 
   static vlp::RssNoiseConfig noise() {
     vlp::RssNoiseConfig n;
@@ -145,15 +153,16 @@ class Honest {
       if (!samples_id_.empty()) send_block();
       ++k;
       next += 10ms;
-      while (Clock::now() < next) {
-        drain();
-        std::this_thread::sleep_for(1ms);
-      }
+      drain_until(next);
     }
-    const auto tail = Clock::now() + 500ms;
-    while (Clock::now() < tail) {
+    drain_until(Clock::now() + 500ms);
+  }
+  // Takes what arrives until t, woken by the readers' data: a fix's latency is the
+  // pipeline's, not a polling period's.
+  void drain_until(Clock::time_point t) {
+    for (auto left = t - Clock::now(); left > Clock::duration::zero(); left = t - Clock::now()) {
+      ws_.wait(left);
       drain();
-      std::this_thread::sleep_for(5ms);
     }
   }
 
@@ -250,6 +259,8 @@ class Honest {
   vlp::svc::Reader<vlp_NoiseEstimate> noise_in_;
   std::vector<vlp_LedRss> leds_;
   std::vector<std::uint16_t> adc_;
+  vlp::svc::ReadCondition rss_ready_, fix_ready_, noise_ready_;
+  vlp::svc::WaitSet ws_;
   std::uint32_t seq_ = 0;
   std::vector<std::int64_t> sent_;
   std::map<std::int64_t, double> fixes_;
@@ -335,8 +346,10 @@ TEST(Hardening, OneIdFloodCostsTheOthersNothing) {
   Honest honest(kDomain, "rx-quiet", "");
   ASSERT_TRUE(honest.matched(10s));
   honest.run(1.0);  // warm-up
+  // The quiet run as long as the flood's: both p99s from as many frames (from 60, the
+  // quiet one was its second-largest latency, and the check hung on one scheduling delay).
   const std::int64_t t_quiet = realtime_ns();
-  honest.run(6.0);
+  honest.run(18.5);
   std::vector<double> quiet;
   const auto [sent_q, fixed_q] = honest.fixed_since(t_quiet, &quiet);
   const std::int64_t t_flood = realtime_ns() + 1'500'000'000;
