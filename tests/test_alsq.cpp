@@ -668,3 +668,36 @@ TEST(GlobalGuess, NoFixInAWrongBasinNearACorner) {
     EXPECT_LT((fix.position_m - truth).norm(), 0.5) << k << ": at " << fix.position_m.transpose();
   }
 }
+
+// A lamp dimmed to 70 %: where leaving out another LED passes the residual test as well,
+// the fix names the suspects (the dimmed one among them) and its covariance spans the
+// fits without each, so that it still holds the truth about as often as it claims.
+TEST(Outliers, AmbiguousDropNamesItsSuspectsAndItsCovarianceHoldsTheTruth) {
+  const vlp::PositionSolver solver(vlp::paper_darkroom());
+  const Eigen::VectorXd sigma = (Eigen::VectorXd(5) << 0.0004, 0.001, 0.0002, 0.002, 0.0006).finished();
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(0.3, 4.7);
+  int ambiguous = 0, named = 0, inside = 0;
+  for (int t = 0; t < 4000; ++t) {
+    const std::size_t led = static_cast<std::size_t>(t % 5);
+    const Eigen::Vector3d truth = at_receiver(solver.map(), u(rng), u(rng));
+    Eigen::VectorXd z = noisy(solver.map(), truth, sigma, rng);
+    z[static_cast<Eigen::Index>(led)] *= 0.7;
+    const vlp::Fix fix = solver.solve(z, sigma);
+    if (fix.suspects.empty()) continue;
+    ++ambiguous;
+    EXPECT_TRUE(fix.ok()) << fix.message;
+    named += std::find(fix.suspects.begin(), fix.suspects.end(), led) != fix.suspects.end();
+    EXPECT_NE(std::find(fix.suspects.begin(), fix.suspects.end(), fix.dropped.at(0)), fix.suspects.end());
+    EXPECT_NE(fix.message.find("not identifiable"), std::string::npos) << fix.message;
+    const Eigen::Vector2d e = (fix.position_m - truth).head<2>();
+    inside += e.dot(fix.covariance.topLeftCorner<2, 2>().ldlt().solve(e)) <= 5.991;  // chi-square 2 dof, 95 %
+  }
+  // When written: 1477 ambiguous drops, the dimmed LED a suspect on 1470; the truth
+  // inside on 1395 (94 %), and on 1140 (77 %) with the covariance of the chosen fit alone.
+  std::printf("%d ambiguous drops, the dimmed LED a suspect on %d; truth inside the 95 %% ellipse on %d\n", ambiguous,
+              named, inside);
+  ASSERT_GE(ambiguous, 100);
+  EXPECT_GE(named, 0.99 * ambiguous);
+  EXPECT_GE(inside, 0.9 * ambiguous);
+}

@@ -488,3 +488,42 @@ TEST(Tracker, TiltTurnsWithTheCarrierWhenToldItsTurns) {
   EXPECT_LT(sums[0], 0.9 * sums[1]);
   EXPECT_LT(sums[2], 0.9 * sums[3]);
 }
+
+// A lamp dimmed to 70 % (a hand in the beam, not a wall) on every third frame at 1 Hz:
+// often the fix's residual test fails but leaving out the dimmed LED or another passes
+// it, so the fix cannot tell which is off (Fix::suspects) and drops the one that fits
+// best. The track's prediction tells: of those frames, the tracker rejects the dimmed
+// LED on more of them than the fix drops it (82 against 75 of 95 when written).
+TEST(Tracker, TrackTellsWhichSuspectIsDimmed) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  int ambiguous = 0, fix_right = 0, track_right = 0;
+  for (const std::size_t led : {1u, 4u}) {  // LED2 and LED5, off the room's middle
+    for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+      vlp::Tracker tracker(map, paper_config());
+      for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+      std::mt19937_64 rng(seed);
+      for (int k = 0; k <= 4 * static_cast<int>(kTriangleLength); ++k) {
+        const double t = k;
+        const Eigen::Vector2d truth = triangle(std::fmod(t, kTriangleLength));
+        Eigen::VectorXd m = noisy_rss(map, truth, rng);
+        const bool dim = k % 3 == 2;
+        if (dim) m[static_cast<Eigen::Index>(led)] *= 0.7;
+        const vlp::TrackerOutput out = tracker.step(t, m);
+        if (out.fix.suspects.empty()) continue;
+        ASSERT_EQ(out.fix.dropped.size(), 1u) << out.fix.message;
+        EXPECT_NE(std::find(out.fix.suspects.begin(), out.fix.suspects.end(), out.fix.dropped[0]),
+                  out.fix.suspects.end());
+        if (!dim) continue;
+        ++ambiguous;
+        EXPECT_NE(std::find(out.fix.suspects.begin(), out.fix.suspects.end(), led), out.fix.suspects.end())
+            << "the dimmed LED is a suspect: " << out.fix.message;
+        fix_right += out.fix.dropped[0] == led;
+        track_right += out.rejected == std::vector<std::size_t>{led};
+      }
+    }
+  }
+  std::printf("dimmed LED among the fix's suspects on %d frames: the fix dropped it on %d, the tracker on %d\n",
+              ambiguous, fix_right, track_right);
+  ASSERT_GE(ambiguous, 40);
+  EXPECT_GT(track_right, fix_right);  // before the track was asked, the two were the same
+}

@@ -507,6 +507,9 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   };
   std::string note;
   bool inconsistent = false;
+  // Of an ambiguous first drop: the fits leaving out another suspect, and the chosen one's chi2.
+  std::vector<Refined> alternatives;
+  double chosen_chi2 = std::numeric_limits<double>::quiet_NaN();
   if (c.reject_outliers && !consistent(best, obs)) {
     if (obs.size() < unknowns + 2) {
       inconsistent = true;
@@ -519,6 +522,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       Refined best_subset;
       std::size_t worst = obs.size();
       std::vector<Obs> subset;
+      std::vector<std::pair<std::size_t, Refined>> passing;  // leaving out obs[j] passes the test
       for (std::size_t j = 0; j < obs.size(); ++j) {
         subset = obs;
         subset.erase(subset.begin() + static_cast<std::ptrdiff_t>(j));
@@ -529,12 +533,24 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
           const Eigen::Vector3d n = D == 4 ? slope_normal(r.tilt.x(), r.tilt.y()) : map.receiver.normal;
           if (!(obs[j].rss < rss(*obs[j].led, order, r.position, n))) continue;
         }
+        if (r.converged && r.chi2 <= chi2_limit[dof(subset)]) passing.emplace_back(j, r);
         if (r.converged && r.chi2 < best_subset.chi2) {
           best_subset = r;
           worst = j;
         }
       }
       if (worst == obs.size()) break;
+      // Another LED left out passes the test too: this frame cannot tell which is off
+      // (with clean data the test's false alarms are mostly so). The suspects tell a
+      // track; the alternatives are kept for the covariance below.
+      if (passing.size() > 1 && fix.dropped.empty()) {
+        chosen_chi2 = best_subset.chi2;
+        for (const auto& [j, r] : passing) {
+          fix.suspects.push_back(obs[j].index);
+          if (j != worst) alternatives.push_back(r);
+        }
+        std::sort(fix.suspects.begin(), fix.suspects.end());
+      }
       fix.dropped.push_back(obs[worst].index);
       obs.erase(obs.begin() + static_cast<std::ptrdiff_t>(worst));
       best = best_subset;
@@ -565,6 +581,24 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       note += "; a second solution at (" + format_g(best.rival.x()) + ", " + format_g(best.rival.y()) +
               ") m fits nearly as well (likelihood ratio " + format_g(w) + ")";
     }
+  }
+  // An ambiguous drop: the fix is one of several that pass, weighted the same way.
+  if (!alternatives.empty() && std::isfinite(chosen_chi2)) {
+    const double dof_then = static_cast<double>(fix.used.size() + fix.dropped.size() - 1 - unknowns);
+    const double scale = scaleless ? (dof_then > 0.0 ? std::max(chosen_chi2 / dof_then, 1e-300) : 0.0) : 1.0;
+    std::vector<double> w;
+    double sum = 1.0;
+    for (const Refined& r : alternatives) {
+      w.push_back(scale > 0.0 ? std::exp(-0.5 * (r.chi2 - chosen_chi2) / scale) : 0.0);
+      sum += w.back();
+    }
+    std::string ids;
+    for (std::size_t k = 0; k < alternatives.size(); ++k) {
+      const Eigen::Vector2d d = (alternatives[k].position - best.position).head<2>();
+      fix.covariance.topLeftCorner<2, 2>() += (w[k] / sum) * d * d.transpose();
+    }
+    for (const std::size_t i : fix.suspects) ids += (ids.empty() ? "" : ", ") + map.leds[i].id;
+    note += "; leaving out any one of " + ids + " passes the residual test: the outlier is not identifiable";
   }
   // Outside the walls by more than the margin plus three of the fix's own standard
   // deviations along that axis: a fix near a wall may err across it.

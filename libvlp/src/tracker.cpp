@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "vlp/config_error.hpp"
+#include "vlp/lambertian.hpp"
 
 namespace vlp {
 
@@ -138,6 +139,34 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   // it, and it would pull the update as far as it pulled the fix.
   Eigen::VectorXd rss_ekf = rss;
   for (const std::size_t i : fix.dropped) rss_ekf[static_cast<Eigen::Index>(i)] = std::numeric_limits<double>::quiet_NaN();
+  // The fix could not tell which of its suspects is off and dropped one: the track can.
+  // Left out instead is the suspect that reads furthest below the track's prediction in
+  // units of its noise (a blocked lamp reads low). Measured against the joint NIS of the
+  // rest at the prediction and against the deficit over the innovation's spread, this
+  // picked the blocked LED more often on simulated walks and did best on the field runs:
+  // at 1 Hz the prediction's spread swamps both.
+  if (!fix.suspects.empty() && fix.dropped.size() == 1 && filter_.initialized()) {
+    const double dt = std::max(0.0, t_s - filter_.time_s());
+    const Eigen::Vector3d p(filter_.x_m() + filter_.vx_mps() * dt, filter_.y_m() + filter_.vy_mps() * dt,
+                            map().receiver.height_m);
+    const Eigen::Vector2d tilt = filter_.tilt();
+    const Eigen::Vector3d normal = tilt.allFinite() ? slope_normal(tilt.x(), tilt.y()) : map().receiver.normal;
+    std::size_t lowest = n;
+    double lowest_z = 0.0;
+    for (const std::size_t j : fix.suspects) {
+      const auto k = static_cast<Eigen::Index>(j);
+      const double h = vlp::rss(map().leds[j], map().receiver.lambertian_order, p, normal);
+      const double s = ekf_sigma.size() == n && std::isfinite(ekf_sigma[k]) && ekf_sigma[k] > 0.0 ? ekf_sigma[k] : h;
+      const double z = s > 0.0 ? (rss[k] - h) / s : 0.0;
+      if (z < lowest_z) lowest = j, lowest_z = z;
+    }
+    if (lowest < static_cast<std::size_t>(n) && lowest != fix.dropped.front()) {
+      const auto k = static_cast<Eigen::Index>(fix.dropped.front());
+      rss_ekf[k] = rss[k];
+      rss_ekf[static_cast<Eigen::Index>(lowest)] = std::numeric_limits<double>::quiet_NaN();
+      out.rejected = {lowest};
+    }
+  }
 
   bool any_seen = false;
   for (Eigen::Index i = 0; i < n; ++i) any_seen |= std::isfinite(rss[i]) && rss[i] > 0.0;

@@ -56,11 +56,19 @@ check "unphysical fits refused and named" \
 check "the map with the refused LEDs left nominal loads" "\"$vlp\" solve --map $work/wild.toml $work/171728.tsv >/dev/null 2>&1"
 
 # vlp eval field: every row of every run positioned by the tracker, none outside the room.
-"$vlp" eval field "$data" --json >"$work/field.json" 2>/dev/null
+"$vlp" eval field "$data" --json --rows "$work/rows.csv" >"$work/field.json" 2>/dev/null
 others='(.runs | length) == 3 and all(.runs[]; . as $r | ($r.calibrated_on | split(",") | length) == 2 and ($r.calibrated_on | contains($r.run) | not))'
 check "three runs, each calibrated on the two others" "jq -e '$others' $work/field.json >/dev/null"
 check "tracker: a position for every row" "jq -e 'all(.runs[]; .track.without_position == 0 and .track.rows >= 60)' $work/field.json >/dev/null"
 check "tracker: no position outside the room" "jq -e 'all(.runs[]; .track.outside_room == 0)' $work/field.json >/dev/null"
+# Issue 6: no output more than 0.5 m from the truth is reported ok (2 were, on the tilted
+# run, before the tracker chose among a fix's suspects).
+check "tracker: nothing reported ok more than 0.5 m off" "jq -e 'all(.runs[]; .track.ok_far == 0)' $work/field.json >/dev/null"
+# --rows: one line per row of every run, the same errors as the summary.
+check "--rows: a header and a line for every row" \
+  "[[ \$(head -1 $work/rows.csv | cut -d, -f1-5) == run,t_s,true_x_m,true_y_m,track_status && \$(( \$(wc -l <$work/rows.csv) - 1 )) -eq \$(jq '.all.track.rows' $work/field.json) ]]"
+check "--rows: its tracker errors give the summary's mean" \
+  "awk -F, -v m=\$(jq '.all.track.mean_m' $work/field.json) 'NR > 1 { s += \$10; n++ } END { exit !(n > 0 && (s / n - m) ^ 2 < 1e-12) }' $work/rows.csv"
 # Issue 6: weighting by R with the model error is never worse than equal weights.
 check "model-error R no worse than equal weights on every run" \
   "jq -e 'all(.runs[]; .model_error.mean_m <= .equal.mean_m)' $work/field.json >/dev/null"

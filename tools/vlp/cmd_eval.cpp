@@ -219,6 +219,7 @@ const Registrar reg{"eval", "Reproduce the paper's studies and check against the
                   "With the gyro: calibrate each run's receiver tilt as one tilt fixed to its cart, turning with it");
   field->add_option("--accel-noise", f->accel_noise_mps2, "Tracker: white acceleration, m/s^2/sqrt(Hz)");
   field->add_flag("--json", f->json, "One JSON object");
+  field->add_option("--rows", f->rows_path, "Also write every row of every run, the truth beside the tracker and its fix, as CSV here");
   return [o, f, paper, field] {
     if (field->parsed()) return run_field(*f);
     return paper->parsed() ? run_paper(*o) : run_rooms(*o);

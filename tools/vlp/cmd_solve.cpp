@@ -61,6 +61,7 @@ int run_solve(const SolveOptions& o) {
                        {"leds_used", ids(map, fix.used)},
                        {"leds_dropped", ids(map, fix.dropped)},
                        {"rejected", ids(map, fix.dropped)},
+                       {"suspects", ids(map, fix.suspects)},
                        {"cov_m2", {fix.covariance(0, 0), fix.covariance(0, 1), fix.covariance(1, 1)}}};
       if (o.three_d) j["z_m"] = fix.position_m.z();
       if (cfg.estimate_tilt)

@@ -305,6 +305,46 @@ void print_block(const char* title, const FieldErrors& ref, const FieldErrors& e
                 b.unflagged ? 100.0 * b.false_alarms / b.unflagged : 0.0);
 }
 
+// One line per row: the truth, the tracker (status, position, its standard deviations,
+// tilt, the LEDs it rejected) and the frame's fix, for plots and for looking into a run.
+void write_rows(const std::string& path, const RoomMap& map, const std::vector<FieldRun>& runs, const FieldStudy& st) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot open for writing");
+  out << "run,t_s,true_x_m,true_y_m,track_status,track_x_m,track_y_m,track_sd_x_m,track_sd_y_m,track_error_m,"
+         "tilt_x,tilt_y,fix_status,fix_x_m,fix_y_m,fix_error_m,rejected,flagged,fix_message\n";
+  out.precision(10);
+  const auto quoted = [](const std::string& v) {  // RFC 4180, for a file name with a comma or quote
+    if (v.find_first_of(",\"\n") == std::string::npos) return v;
+    std::string q = "\"";
+    for (const char c : v) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return q + "\"";
+  };
+  const auto leds = [&](const auto& pick) {
+    std::string s;
+    for (std::size_t i = 0; i < map.leds.size(); ++i)
+      if (pick(i)) s += (s.empty() ? "" : " ") + map.leds[i].id;
+    return s;
+  };
+  for (std::size_t k = 0; k < st.runs.size() && k < runs.size(); ++k) {
+    const FieldRun& run = runs[k];
+    for (std::size_t r = 0; r < st.runs[k].outputs.size() && r < run.truth_m.size(); ++r) {
+      const TrackerOutput& o = st.runs[k].outputs[r];
+      const Eigen::Vector2d& truth = run.truth_m[r];
+      const Eigen::Vector2d fix = o.fix.position_m.head<2>();
+      out << quoted(run.name) << ',' << run.t_s[r] << ',' << truth.x() << ',' << truth.y() << ',' << to_string(o.step.status)
+          << ',' << o.position_m.x() << ',' << o.position_m.y() << ',' << std::sqrt(o.covariance(0, 0)) << ','
+          << std::sqrt(o.covariance(1, 1)) << ',' << (o.position_m - truth).norm() << ',' << o.tilt.x() << ','
+          << o.tilt.y() << ',' << to_string(o.fix.status) << ',' << fix.x() << ',' << fix.y() << ','
+          << (o.fix.ok() ? (fix - truth).norm() : std::nan("")) << ','
+          << leds([&](std::size_t i) { return std::find(o.rejected.begin(), o.rejected.end(), i) != o.rejected.end(); })
+          << ','
+          << leds([&](std::size_t i) { return r < run.flagged.size() && i < run.flagged[r].size() && run.flagged[r][i]; })
+          << ',' << quoted(o.fix.message) << '\n';
+    }
+  }
+  if (!out.flush()) throw std::runtime_error(path + ": write failed");
+}
+
 }  // namespace
 
 int run_field(const FieldOptions& o) {
@@ -336,6 +376,7 @@ int run_field(const FieldOptions& o) {
   cfg.tracker.ekf.accel_noise_mps2 = o.accel_noise_mps2;
   const std::vector<FieldRun> runs = read_runs(dir, map);
   const FieldStudy st = run_field_study(map, runs, cfg);
+  if (!o.rows_path.empty()) write_rows(o.rows_path, map, runs, st);
 
   if (o.json) {
     nlohmann::json jr = nlohmann::json::array();

@@ -14,6 +14,7 @@ struct FieldOptions {
   double accel_tilt_sigma = 0.02;  // of each row's tilt from the accelerometer, slope
   bool survey_carrier = false;  // calibrate one tilt per run, turning with its gyro
   bool json = false;
+  std::string rows_path;  // per-row CSV of the tracker and its fixes (empty: none)
 };
 
 int run_field(const FieldOptions& o);

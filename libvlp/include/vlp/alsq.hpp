@@ -87,6 +87,10 @@ struct Fix {
   std::string message;
   std::vector<std::size_t> used;     // map LED indices in the solution
   std::vector<std::size_t> dropped;  // outliers removed (rejected, e.g. blocked), in the order they were removed
+  // The residual test failed and leaving out any one of these map LEDs (the dropped one
+  // among them) passes it: this frame cannot tell which is off, a track can. The
+  // covariance then spans the fits without each (weighted by their likelihoods).
+  std::vector<std::size_t> suspects;
   // estimate_tilt: the slopes (tx, ty) of the receiver normal; NaN otherwise.
   Eigen::Vector2d tilt = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
   // Per map LED, NaN for LEDs not used: the misclosure P_i - h_i at the solution (Eq. 14)
