@@ -3,13 +3,16 @@
 // 13-27) and an EKF step (Table II), with R from the receiver's noise estimates
 // (NoiseEstimate from vlp-allan: sigma of Eq. 22) plus the channel model's error
 // (noise_model.hpp), or the paper's R. Fixes go out on Fix, the filtered state on
-// TrackState, both stamped with the frame's window_end_time_ns as source_time_ns.
+// TrackState, both stamped with the frame's window_end_time_ns as source_time_ns. A
+// receiver's carrier heading (Heading, from its gyro or odometry) turns its estimated
+// tilt with the carrier before each frame (Tracker::turn).
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Core>
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <utility>
@@ -137,6 +140,27 @@ class TrackService {
     r->tracker.set_noise_sigma(*idx, e.sigma);
   }
 
+  // The latest heading of a receiver we track; the next frame turns the tilt by its
+  // change. A heading never admits a receiver: only its frames do.
+  void on_heading(const vlp_Heading& h) {
+    const std::string_view id_view = vlp::svc::get_string(h.receiver_id);
+    auto& drops = svc_.drops();
+    if (!vlp::svc::valid_id(id_view))
+      return drops.drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id_view)));
+    const std::string id(id_view);
+    if (!std::isfinite(h.heading_rad))
+      return drops.drop("bad_heading", fmt::format("{}: heading {} rad", id, h.heading_rad));
+    if (!vlp::svc::within_clock_window(h.time_ns, vlp::svc::realtime_ns(), cfg_.rx.time_window_s))
+      return drops.drop("bad_clock", fmt::format("{}: heading time_ns {} more than {} s from the host clock", id,
+                                                 h.time_ns, cfg_.rx.time_window_s));
+    Table::Entry* entry = receivers_.find(id);
+    if (!entry || !entry->state)
+      return drops.drop("heading_unknown_receiver", fmt::format("{}: a heading before its first frame", id));
+    if (!std::isfinite(entry->state->heading_rad))
+      spdlog::info("{}: carrier heading arrives, the tilt turns with it", id);
+    entry->state->heading_rad = h.heading_rad;
+  }
+
   void on_frame(const vlp_RssFrame& f) {
     const std::string_view id_view = vlp::svc::get_string(f.receiver_id);
     auto& drops = svc_.drops();
@@ -203,6 +227,11 @@ class TrackService {
     if (!vlp::svc::checked_sub(t_ns, r->epoch_ns, since_epoch_ns))
       return drops.drop("bad_time", fmt::format("{}: frame at {} ns, track started at {} ns", id, t_ns, r->epoch_ns));
     const double t_s = static_cast<double>(since_epoch_ns) * 1e-9;
+    if (std::isfinite(r->heading_rad)) {
+      if (std::isfinite(r->turned_rad))
+        r->tracker.turn(std::remainder(r->heading_rad - r->turned_rad, 2.0 * std::numbers::pi));
+      r->turned_rad = r->heading_rad;
+    }
     vlp::TrackerOutput out = r->tracker.step(t_s, rss);
     // A new id's outputs are held until its kQuietFrames-th good frame: a stream of fresh
     // ids (one frame each) then never reaches our writers and their readers, where every
@@ -225,6 +254,8 @@ class TrackService {
     bool last_fix_ok = false;
     bool published = false;  // a Fix went out: the writers hold its instance
     std::vector<std::pair<std::int64_t, vlp::TrackerOutput>> held;  // of a new id, not yet published
+    double heading_rad = kNaN;  // the carrier's latest (Heading)
+    double turned_rad = kNaN;   // the heading the tracker's tilt was last turned to
   };
 
   void emit(const std::string& id, Receiver& r, std::int64_t t_ns, const vlp::TrackerOutput& out) {
@@ -246,7 +277,7 @@ class TrackService {
     if (!e) return nullptr;  // refused (counted), or not in the allow-list
     if (!e->state)
       e->state.emplace(Receiver{vlp::svc::FrameClock{}, 0, vlp::Tracker(map_, cfg_.tracker_config()),
-                                std::vector<bool>(map_.leds.size(), false), false, false, {}});
+                                std::vector<bool>(map_.leds.size(), false), false, false, {}, kNaN, kNaN});
     return e;
   }
 
@@ -346,6 +377,8 @@ int main(int argc, char** argv) {
     svc.on_tick([&] { track.expire(); });
     svc.subscribe<vlp_NoiseEstimate>(
         [&](const vlp_NoiseEstimate& e, const dds_sample_info_t&) { track.on_noise(e); });
+    // A heading taken after the frame it preceded turns the tilt at the next frame.
+    svc.subscribe<vlp_Heading>([&](const vlp_Heading& h, const dds_sample_info_t&) { track.on_heading(h); });
     svc.subscribe<vlp_RssFrame>(
         [&](const vlp_RssFrame& f, const dds_sample_info_t&) { track.on_frame(f); });
     return svc.run();

@@ -205,7 +205,8 @@ TEST(TopicNames, CarryTheTopicVersion) {
                            vlp::svc::TopicInfo<vlp_NoiseEstimate>::name,
                            vlp::svc::TopicInfo<vlp_Fix>::name,
                            vlp::svc::TopicInfo<vlp_TrackState>::name,
-                           vlp::svc::TopicInfo<vlp_Truth>::name})
+                           vlp::svc::TopicInfo<vlp_Truth>::name,
+                           vlp::svc::TopicInfo<vlp_Heading>::name})
     EXPECT_EQ(std::string(name).rfind(v, 0), 0u) << name;
 }
 

@@ -75,13 +75,13 @@ const std::map<std::string, int (*)(const EchoOptions&)> kTopics = {
     {"samples", &echo<vlp_SampleBlock>}, {"status", &echo<vlp_AcquireStatus>},
     {"rss", &echo<vlp_RssFrame>},        {"noise", &echo<vlp_NoiseEstimate>},
     {"fix", &echo<vlp_Fix>},             {"track", &echo<vlp_TrackState>},
-    {"truth", &echo<vlp_Truth>}};
+    {"truth", &echo<vlp_Truth>},         {"heading", &echo<vlp_Heading>}};
 
 const vlp::tool::Registrar reg{
     "echo", "print a pipeline topic as JSON lines (DDS; honours $CYCLONEDDS_URI)",
     [](CLI::App& app) -> vlp::tool::Runner {
       auto o = std::make_shared<EchoOptions>();
-      app.add_option("topic", o->topic, "samples, status, rss, noise, fix, track or truth")
+      app.add_option("topic", o->topic, "samples, status, rss, noise, fix, track, truth or heading")
           ->required()
           ->check(CLI::IsMember({"samples", "status", "rss", "noise", "fix", "track", "truth"}));
       app.add_option("--receiver", o->receiver, "only this receiver id");

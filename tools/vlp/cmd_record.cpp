@@ -179,7 +179,7 @@ const vlp::tool::Registrar reg{
       auto o = std::make_shared<RecordOptions>();
       app.add_option("-o,--output", o->output, "MCAP file to write")->required();
       app.add_option("--topics", o->topics,
-                     "comma-separated topics (samples, status, rss, noise, fix, track, truth or "
+                     "comma-separated topics (samples, status, rss, noise, fix, track, truth, heading or "
                      "vlp/v2/...); default: all")
           ->delimiter(',');
       app.add_option("--seconds", o->seconds, "stop after this many seconds (0: at Ctrl-C / SIGTERM)")

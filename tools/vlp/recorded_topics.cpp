@@ -23,7 +23,7 @@ const std::vector<RecordedTopic>& recorded_topics() {
       entry<vlp_SampleBlock>("samples"), entry<vlp_AcquireStatus>("status"),
       entry<vlp_RssFrame>("rss"),        entry<vlp_NoiseEstimate>("noise"),
       entry<vlp_Fix>("fix"),             entry<vlp_TrackState>("track"),
-      entry<vlp_Truth>("truth")};
+      entry<vlp_Truth>("truth"),         entry<vlp_Heading>("heading")};
   return all;
 }
 

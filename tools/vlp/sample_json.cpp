@@ -110,4 +110,9 @@ json to_json(const vlp_Truth& s, bool) {
           {"x_m", num(s.x_m)}, {"y_m", num(s.y_m)}, {"z_m", num(s.z_m)}};
 }
 
+json to_json(const vlp_Heading& s, bool) {
+  return {{"receiver_id", get_string(s.receiver_id)}, {"time_ns", s.time_ns},
+          {"heading_rad", num(s.heading_rad)}};
+}
+
 }  // namespace vlp::tool

@@ -15,5 +15,6 @@ nlohmann::json to_json(const vlp_NoiseEstimate& s, bool full);
 nlohmann::json to_json(const vlp_Fix& s, bool full);
 nlohmann::json to_json(const vlp_TrackState& s, bool full);
 nlohmann::json to_json(const vlp_Truth& s, bool full);
+nlohmann::json to_json(const vlp_Heading& s, bool full);
 
 }  // namespace vlp::tool

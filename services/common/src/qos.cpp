@@ -58,6 +58,8 @@ Qos noise_qos() { return make(true, true, 1, 16 * kInstances, 16 * kInstances); 
 Qos fix_qos() { return make(true, false, 16, kInstances, 4096); }
 Qos track_qos() { return make(true, false, 16, kInstances, 4096); }
 Qos truth_qos() { return make(false, false, 16, kInstances, 4096); }
+// The latest heading is all a reader needs: a lost intermediate one loses nothing.
+Qos heading_qos() { return make(true, false, 1, kInstances, kInstances); }
 
 Qos ros2_default_qos() { return make(true, false, 10, kInstances, 4096); }
 
@@ -70,6 +72,7 @@ Qos topic_qos(TopicKind kind) {
     case TopicKind::fix: return fix_qos();
     case TopicKind::track: return track_qos();
     case TopicKind::truth: return truth_qos();
+    case TopicKind::heading: return heading_qos();
   }
   throw std::logic_error("topic_qos: unknown TopicKind");
 }
@@ -96,6 +99,7 @@ std::string_view to_string(TopicKind k) {
     case TopicKind::fix: return "fix";
     case TopicKind::track: return "track";
     case TopicKind::truth: return "truth";
+    case TopicKind::heading: return "heading";
   }
   return "unknown";
 }

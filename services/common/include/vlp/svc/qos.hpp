@@ -30,6 +30,7 @@ Qos rss_qos();      // reliable, volatile, keep-last 32, writer blocks at most 1
 Qos noise_qos();    // reliable, transient-local, keep-last 1
 Qos fix_qos();      // reliable, volatile, keep-last 16
 Qos track_qos();    // reliable, volatile, keep-last 16
+Qos heading_qos();  // reliable, volatile, keep-last 1
 Qos truth_qos();    // best-effort, volatile, keep-last 16
 
 Qos topic_qos(TopicKind kind);

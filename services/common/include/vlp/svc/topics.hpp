@@ -9,7 +9,7 @@
 
 namespace vlp::svc {
 
-enum class TopicKind { samples, status, rss, noise, fix, track, truth };
+enum class TopicKind { samples, status, rss, noise, fix, track, truth, heading };
 
 std::string_view to_string(TopicKind k);
 
@@ -30,6 +30,7 @@ VLP_SVC_TOPIC(vlp_NoiseEstimate, noise, vlp_TOPIC_NOISE)
 VLP_SVC_TOPIC(vlp_Fix, fix, vlp_TOPIC_FIX)
 VLP_SVC_TOPIC(vlp_TrackState, track, vlp_TOPIC_TRACK)
 VLP_SVC_TOPIC(vlp_Truth, truth, vlp_TOPIC_TRUTH)
+VLP_SVC_TOPIC(vlp_Heading, heading, vlp_TOPIC_HEADING)
 #undef VLP_SVC_TOPIC
 
 // Bounded IDL strings are char arrays: copy truncating (always NUL-terminated), read
