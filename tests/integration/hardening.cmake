@@ -9,7 +9,8 @@ if(TARGET test_hardening)
   add_dependencies(test_hardening hostile_publisher)
   # Its latency checks (one id's flood keeps every other receiver's p99 within 2x of the
   # quiet run) compare two windows of the same run: another test on the 2 cores between
-  # them decides the ratio (CI: 1.45 ms quiet, 5.8 ms flooded beside another test).
+  # them decides the ratio (CI once: 1.45 ms quiet, 5.8 ms flooded beside another test;
+  # alone and idle: 1.35-1.39 ms quiet, 0.74-0.88 ms flooded).
   set_tests_properties(test_hardening PROPERTIES RUN_SERIAL TRUE)
 endif()
 # tools/soak, shortened (domain 170): needs jq, the vlp tool and vlp-mcu-sim.
