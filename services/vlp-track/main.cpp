@@ -148,6 +148,8 @@ class TrackService {
     if (!vlp::svc::valid_id(id_view))
       return drops.drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id_view)));
     const std::string id(id_view);
+    if (cfg_.tilt != "estimate")
+      return drops.drop("heading_unused", fmt::format("{}: a heading, but the tilt is not estimated (--tilt estimate)", id));
     if (!std::isfinite(h.heading_rad))
       return drops.drop("bad_heading", fmt::format("{}: heading {} rad", id, h.heading_rad));
     if (!vlp::svc::within_clock_window(h.time_ns, vlp::svc::realtime_ns(), cfg_.rx.time_window_s))
@@ -156,9 +158,13 @@ class TrackService {
     Table::Entry* entry = receivers_.find(id);
     if (!entry || !entry->state)
       return drops.drop("heading_unknown_receiver", fmt::format("{}: a heading before its first frame", id));
-    if (!std::isfinite(entry->state->heading_rad))
-      spdlog::info("{}: carrier heading arrives, the tilt turns with it", id);
-    entry->state->heading_rad = h.heading_rad;
+    Receiver& r = *entry->state;
+    if (h.time_ns < r.heading_ns)
+      return drops.drop("heading_out_of_order",
+                        fmt::format("{}: heading at {} ns after one at {} ns", id, h.time_ns, r.heading_ns));
+    if (!std::isfinite(r.heading_rad)) spdlog::info("{}: carrier heading arrives, the tilt turns with it", id);
+    r.heading_rad = h.heading_rad;
+    r.heading_ns = h.time_ns;
   }
 
   void on_frame(const vlp_RssFrame& f) {
@@ -254,7 +260,8 @@ class TrackService {
     bool last_fix_ok = false;
     bool published = false;  // a Fix went out: the writers hold its instance
     std::vector<std::pair<std::int64_t, vlp::TrackerOutput>> held;  // of a new id, not yet published
-    double heading_rad = kNaN;  // the carrier's latest (Heading)
+    double heading_rad = kNaN;  // the carrier's latest (Heading), and its time
+    std::int64_t heading_ns = std::numeric_limits<std::int64_t>::min();
     double turned_rad = kNaN;   // the heading the tracker's tilt was last turned to
   };
 
@@ -277,7 +284,8 @@ class TrackService {
     if (!e) return nullptr;  // refused (counted), or not in the allow-list
     if (!e->state)
       e->state.emplace(Receiver{vlp::svc::FrameClock{}, 0, vlp::Tracker(map_, cfg_.tracker_config()),
-                                std::vector<bool>(map_.leds.size(), false), false, false, {}, kNaN, kNaN});
+                                std::vector<bool>(map_.leds.size(), false), false, false, {}, kNaN,
+                                std::numeric_limits<std::int64_t>::min(), kNaN});
     return e;
   }
 

@@ -70,6 +70,7 @@ void forge(vlp_TrackState& s, std::uint32_t) {
   set_string(s.status, "ok");
 }
 void forge(vlp_Truth& s, std::uint32_t) { s.x_m = 99.0; }
+void forge(vlp_Heading& s, std::uint32_t k) { s.heading_rad = 0.1 * k; }
 
 std::int64_t now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -266,6 +267,7 @@ bool dispatch(const std::string& topic, F&& f) {
   if (topic == "fix") return f(vlp_Fix{}), true;
   if (topic == "track") return f(vlp_TrackState{}), true;
   if (topic == "truth") return f(vlp_Truth{}), true;
+  if (topic == "heading") return f(vlp_Heading{}), true;
   return false;
 }
 

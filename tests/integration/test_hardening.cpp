@@ -26,6 +26,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -112,16 +113,21 @@ class Honest {
         p_(static_cast<dds_domainid_t>(domain)),
         rss_out_(p_),
         samples_out_(p_),
-        rss_in_(p_),
         fix_in_(p_),
         noise_in_(p_),
         leds_(map_.leds.size()),
         adc_(330, 2048),
-        rss_ready_(rss_in_.get()),
         fix_ready_(fix_in_.get()),
         noise_ready_(noise_in_.get()),
         ws_(p_) {
-    ws_.attach(rss_ready_.get(), 0);
+    // vlp-demod's frames only when it is sent samples: a reader of rss would also take
+    // every frame of a flood on rss, and a process that busy wakes faster than an idle
+    // one, which would flatter the latencies during the flood.
+    if (!samples_id_.empty()) {
+      rss_in_.emplace(p_);
+      rss_ready_.emplace(rss_in_->get());
+      ws_.attach(rss_ready_->get(), 0);
+    }
     ws_.attach(fix_ready_.get(), 1);
     ws_.attach(noise_ready_.get(), 2);
   }
@@ -134,9 +140,11 @@ class Honest {
 
   bool matched(std::chrono::milliseconds timeout) {
     const auto end = Clock::now() + timeout;
-    // rss: vlp-allan, vlp-track and our own reader; samples: vlp-demod; fixes: vlp-track;
+    // rss: vlp-allan, vlp-track (and our own reader); samples: vlp-demod; fixes: vlp-track;
     // noise: vlp-allan.
-    while (rss_out_.matched() < 3 || samples_out_.matched() < 1 || fix_in_.matched() < 1 || noise_in_.matched() < 1) {
+    const std::uint32_t rss_readers = rss_in_ ? 3 : 2;
+    while (rss_out_.matched() < rss_readers || samples_out_.matched() < 1 || fix_in_.matched() < 1 ||
+           noise_in_.matched() < 1) {
       if (Clock::now() > end) return false;
       std::this_thread::sleep_for(20ms);
     }
@@ -202,9 +210,10 @@ class Honest {
   }
 
   void drain() {
-    rss_in_.take_each([&](const vlp_RssFrame& f, const dds_sample_info_t&) {
-      if (get_string(f.receiver_id) == samples_id_) ++demod_frames_;
-    });
+    if (rss_in_)
+      rss_in_->take_each([&](const vlp_RssFrame& f, const dds_sample_info_t&) {
+        if (get_string(f.receiver_id) == samples_id_) ++demod_frames_;
+      });
     fix_in_.take_each([&](const vlp_Fix& f, const dds_sample_info_t&) {
       if (get_string(f.receiver_id) != rss_id_) return;
       fixes_[f.source_time_ns] = static_cast<double>(realtime_ns() - f.source_time_ns) * 1e-6;
@@ -254,12 +263,13 @@ class Honest {
   vlp::svc::Participant p_;
   vlp::svc::Writer<vlp_RssFrame> rss_out_;
   vlp::svc::Writer<vlp_SampleBlock> samples_out_;
-  vlp::svc::Reader<vlp_RssFrame> rss_in_;
+  std::optional<vlp::svc::Reader<vlp_RssFrame>> rss_in_;
   vlp::svc::Reader<vlp_Fix> fix_in_;
   vlp::svc::Reader<vlp_NoiseEstimate> noise_in_;
   std::vector<vlp_LedRss> leds_;
   std::vector<std::uint16_t> adc_;
-  vlp::svc::ReadCondition rss_ready_, fix_ready_, noise_ready_;
+  vlp::svc::ReadCondition fix_ready_, noise_ready_;
+  std::optional<vlp::svc::ReadCondition> rss_ready_;
   vlp::svc::WaitSet ws_;
   std::uint32_t seq_ = 0;
   std::vector<std::int64_t> sent_;

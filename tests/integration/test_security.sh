@@ -14,11 +14,11 @@
 #    the plain one's.
 # 4. Against the running secured pipeline, vlp-security-probe plays
 #    - an outsider without credentials: discovers no reader or writer, reads no fix, and
-#      its forged fix, rss and noise match no reader;
+#      its forged fix, rss, noise and heading match no reader;
 #    - a participant of a rogue CA: the same;
 #    - the authenticated consumer "alice" (role consumer): reads fix and track (the
-#      control that the probes can succeed), may not create a writer of rss, noise or
-#      fix, nor a reader of samples, status, rss, noise or truth;
+#      control that the probes can succeed), may not create a writer of rss, noise,
+#      fix or heading, nor a reader of samples, status, rss, noise or truth;
 #    - legitimate readers of fix (alice), rss (vlp-allan) and noise (vlp-track) while the
 #      outsider forges those: none of its samples arrives.
 # Figures are printed as "figure: ..." lines (README, "DDS Security").
@@ -183,9 +183,9 @@ bg_probe alice-discover "$pki/alice" "${d[@]}" discover
 bg_probe alice-read-fix "$pki/alice" "${d[@]}" read fix
 bg_probe alice-read-track "$pki/alice" "${d[@]}" read track
 wait_probes
-# Batch 2: the outsider forges fix, rss and noise while legitimate readers of those
-# topics (and a rogue-CA reader of fix) watch for them.
-for topic in fix rss noise; do bg_probe outsider-write-$topic - "${d[@]}" write $topic; done
+# Batch 2: the outsider forges fix, rss, noise and heading while legitimate readers of
+# those topics (and a rogue-CA reader of fix) watch for them.
+for topic in fix rss noise heading; do bg_probe outsider-write-$topic - "${d[@]}" write $topic; done
 bg_probe alice-read-fix-forged "$pki/alice" "${d[@]}" read fix
 bg_probe allan-read-rss "$pki/vlp-allan" "${d[@]}" read rss
 bg_probe track-read-noise "$pki/vlp-track" "${d[@]}" read noise
@@ -194,7 +194,7 @@ wait_probes
 # Batch 3: the outsider reads; alice over-reaches (refusals are immediate).
 bg_probe outsider-read-fix - --domain $secure_domain --seconds 3 read fix
 bg_probe rogue-read-track "$rogue/mallory" --domain $secure_domain --seconds 3 read track
-for topic in rss noise fix; do bg_probe alice-write-$topic "$pki/alice" --domain $secure_domain --seconds 1 write $topic; done
+for topic in rss noise fix heading; do bg_probe alice-write-$topic "$pki/alice" --domain $secure_domain --seconds 1 write $topic; done
 for topic in samples status rss noise truth; do
   bg_probe alice-read-$topic "$pki/alice" --domain $secure_domain --seconds 1 read $topic
 done
@@ -207,7 +207,7 @@ expect "outsider discovers no reader, writer or topic" "$(res outsider-discover)
 expect "outsider reads no fix" "$(res outsider-read-fix)" '.reader == "ok" and .samples == 0 and .max_matched_writers == 0'
 expect "rogue-CA participant reads no track" "$(res rogue-read-track)" '.reader == "ok" and .samples == 0 and .max_matched_writers == 0'
 
-for topic in fix rss noise; do
+for topic in fix rss noise heading; do
   expect "outsider's forged $topic matches no reader" "$(res outsider-write-$topic)" \
     '.writer == "ok" and .written > 0 and .max_matched_readers == 0'
 done
@@ -223,7 +223,7 @@ done
 expect "alice reads fix, none of the outsider's forged fixes" "$(res alice-read-fix-forged)" \
   '.reader == "ok" and .samples > 0 and .forged_samples == 0'
 
-for topic in rss noise fix; do
+for topic in rss noise fix heading; do
   expect "alice may not write $topic" "$(res alice-write-$topic)" '.participant == "ok" and (.writer | startswith("refused"))'
 done
 for topic in samples status rss noise truth; do

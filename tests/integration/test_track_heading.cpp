@@ -3,7 +3,7 @@
 // receiver tilted on a cart that goes round a square, stopping and turning at each
 // corner; only one of them is told the cart's heading. Its track is closer to the truth
 // (as Tracker.TiltTurnsWithTheCarrierWhenToldItsTurns in libvlp). Headings of a receiver
-// vlp-track does not know, or not finite, are dropped and counted.
+// vlp-track does not know, not finite or older than the last are dropped and counted.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -67,21 +67,23 @@ TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
   while ((rss_out.matched() < 1 || heading_out.matched() < 1 || noise_out.matched() < 1 || track_in.matched() < 1) &&
          Clock::now() < end)
     std::this_thread::sleep_for(20ms);
-  ASSERT_TRUE(rss_out.matched() >= 1 && heading_out.matched() >= 1 && track_in.matched() >= 1) << track.log();
+  ASSERT_TRUE(rss_out.matched() >= 1 && heading_out.matched() >= 1 && noise_out.matched() >= 1 &&
+              track_in.matched() >= 1)
+      << track.log();
 
   const vlp::RoomMap map = vlp::paper_darkroom();
   const Eigen::VectorXd sigma = (Eigen::VectorXd(5) << 0.0004, 0.001, 0.0002, 0.002, 0.0006).finished();
-  const auto send_heading = [&](const char* rx, double h) {
+  const auto send_heading = [&](const char* rx, double h, std::int64_t t_ns) {
     vlp_Heading s{};
     set_string(s.receiver_id, rx);
-    s.time_ns = realtime_ns();
+    s.time_ns = t_ns;
     s.heading_rad = h;
-    ASSERT_TRUE(heading_out.write(s));
+    return heading_out.write(s);
   };
   // Dropped and counted: a receiver vlp-track has not heard of, a heading that is not a
   // number (taken before the next one of its receiver: the topic keeps the latest only).
-  send_heading("rx-unknown", 0.0);
-  send_heading("rx-told", std::nan(""));
+  ASSERT_TRUE(send_heading("rx-unknown", 0.0, realtime_ns()));
+  ASSERT_TRUE(send_heading("rx-told", std::nan(""), realtime_ns()));
   std::this_thread::sleep_for(500ms);
   for (const char* rx : {"rx-told", "rx-blind"})
     for (std::size_t i = 0; i < map.leds.size(); ++i) {  // the noise vlp-allan would publish
@@ -93,6 +95,7 @@ TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
       e.sample_count = 10000;
       ASSERT_TRUE(noise_out.write(e));
     }
+  std::this_thread::sleep_for(300ms);  // the noise estimates make both receivers known
 
   // Three laps of frames 0.1 s apart, stamped from 60 s ago so that they can go at 20/s
   // (vlp-track accepts 25/s); each after the heading the cart had then. Both receivers
@@ -124,8 +127,14 @@ TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
     }
     const std::int64_t t_ns = t0_ns + static_cast<std::int64_t>(k) * 100'000'000;
     truth[t_ns] = pos;
-    send_heading("rx-told", heading(t) + 1.0);  // on an origin of its own: only changes count
-    std::this_thread::sleep_for(2ms);           // so that it is taken before the frame
+    // On an origin of its own: only changes count. Taken before the frame, mostly.
+    ASSERT_TRUE(send_heading("rx-told", heading(t) + 1.0, realtime_ns()));
+    std::this_thread::sleep_for(2ms);
+    if (k == 10) {  // one stamped before the last: dropped
+      std::this_thread::sleep_for(20ms);
+      ASSERT_TRUE(send_heading("rx-told", heading(t) + 1.0, realtime_ns() - 10'000'000'000));
+      std::this_thread::sleep_for(20ms);
+    }
     for (const char* rx : {"rx-told", "rx-blind"}) {
       vlp_RssFrame f{};
       set_string(f.receiver_id, rx);
@@ -173,6 +182,7 @@ TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
   EXPECT_NE(log.find("rx-told: carrier heading arrives"), std::string::npos) << log;
   EXPECT_NE(log.find("dropped (heading_unknown_receiver): 1 in total"), std::string::npos) << log;
   EXPECT_NE(log.find("dropped (bad_heading): 1 in total"), std::string::npos) << log;
+  EXPECT_NE(log.find("dropped (heading_out_of_order): 1 in total"), std::string::npos) << log;
 }
 
 }  // namespace

@@ -83,7 +83,7 @@ const vlp::tool::Registrar reg{
       auto o = std::make_shared<EchoOptions>();
       app.add_option("topic", o->topic, "samples, status, rss, noise, fix, track, truth or heading")
           ->required()
-          ->check(CLI::IsMember({"samples", "status", "rss", "noise", "fix", "track", "truth"}));
+          ->check(CLI::IsMember({"samples", "status", "rss", "noise", "fix", "track", "truth", "heading"}));
       app.add_option("--receiver", o->receiver, "only this receiver id");
       app.add_option("--count", o->count, "stop after this many samples (exit 1 if the timeout "
                                           "comes first)");
