@@ -314,7 +314,7 @@ void write_rows(const std::string& path, const RoomMap& map, const std::vector<F
          "tilt_x,tilt_y,fix_status,fix_x_m,fix_y_m,fix_error_m,rejected,flagged,fix_message\n";
   out.precision(10);
   const auto quoted = [](const std::string& v) {  // RFC 4180, for a file name with a comma or quote
-    if (v.find_first_of(",\"\n") == std::string::npos) return v;
+    if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
     std::string q = "\"";
     for (const char c : v) q += c == '"' ? std::string("\"\"") : std::string(1, c);
     return q + "\"";
@@ -331,9 +331,9 @@ void write_rows(const std::string& path, const RoomMap& map, const std::vector<F
       const TrackerOutput& o = st.runs[k].outputs[r];
       const Eigen::Vector2d& truth = run.truth_m[r];
       const Eigen::Vector2d fix = o.fix.position_m.head<2>();
+      const auto sd = [&](int k) { return o.have_track ? std::sqrt(o.covariance(k, k)) : std::nan(""); };
       out << quoted(run.name) << ',' << run.t_s[r] << ',' << truth.x() << ',' << truth.y() << ',' << to_string(o.step.status)
-          << ',' << o.position_m.x() << ',' << o.position_m.y() << ',' << std::sqrt(o.covariance(0, 0)) << ','
-          << std::sqrt(o.covariance(1, 1)) << ',' << (o.position_m - truth).norm() << ',' << o.tilt.x() << ','
+          << ',' << o.position_m.x() << ',' << o.position_m.y() << ',' << sd(0) << ',' << sd(1) << ',' << (o.position_m - truth).norm() << ',' << o.tilt.x() << ','
           << o.tilt.y() << ',' << to_string(o.fix.status) << ',' << fix.x() << ',' << fix.y() << ','
           << (o.fix.ok() ? (fix - truth).norm() : std::nan("")) << ','
           << leds([&](std::size_t i) { return std::find(o.rejected.begin(), o.rejected.end(), i) != o.rejected.end(); })
