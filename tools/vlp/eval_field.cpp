@@ -332,9 +332,10 @@ void write_rows(const std::string& path, const RoomMap& map, const std::vector<F
       const Eigen::Vector2d& truth = run.truth_m[r];
       const Eigen::Vector2d fix = o.fix.position_m.head<2>();
       const auto sd = [&](int k) { return o.have_track ? std::sqrt(o.covariance(k, k)) : std::nan(""); };
-      out << quoted(run.name) << ',' << run.t_s[r] << ',' << truth.x() << ',' << truth.y() << ',' << to_string(o.step.status)
-          << ',' << o.position_m.x() << ',' << o.position_m.y() << ',' << sd(0) << ',' << sd(1) << ',' << (o.position_m - truth).norm() << ',' << o.tilt.x() << ','
-          << o.tilt.y() << ',' << to_string(o.fix.status) << ',' << fix.x() << ',' << fix.y() << ','
+      out << quoted(run.name) << ',' << run.t_s[r] << ',' << truth.x() << ',' << truth.y() << ','
+          << to_string(o.step.status) << ',' << o.position_m.x() << ',' << o.position_m.y() << ',' << sd(0) << ','
+          << sd(1) << ',' << (o.position_m - truth).norm() << ',' << o.tilt.x() << ',' << o.tilt.y() << ','
+          << to_string(o.fix.status) << ',' << fix.x() << ',' << fix.y() << ','
           << (o.fix.ok() ? (fix - truth).norm() : std::nan("")) << ','
           << leds([&](std::size_t i) { return std::find(o.rejected.begin(), o.rejected.end(), i) != o.rejected.end(); })
           << ','
