@@ -149,7 +149,8 @@ class TrackService {
       return drops.drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id_view)));
     const std::string id(id_view);
     if (cfg_.tilt != "estimate")
-      return drops.drop("heading_unused", fmt::format("{}: a heading, but the tilt is not estimated (--tilt estimate)", id));
+      return drops.drop("heading_unused",
+                        fmt::format("{}: a heading, but the tilt is not estimated (--tilt estimate)", id));
     if (!std::isfinite(h.heading_rad))
       return drops.drop("bad_heading", fmt::format("{}: heading {} rad", id, h.heading_rad));
     if (!vlp::svc::within_clock_window(h.time_ns, vlp::svc::realtime_ns(), cfg_.rx.time_window_s))

@@ -339,7 +339,9 @@ void write_rows(const std::string& path, const RoomMap& map, const std::vector<F
           << (o.fix.ok() ? (fix - truth).norm() : std::nan("")) << ','
           << leds([&](std::size_t i) { return std::find(o.rejected.begin(), o.rejected.end(), i) != o.rejected.end(); })
           << ','
-          << leds([&](std::size_t i) { return r < run.flagged.size() && i < run.flagged[r].size() && run.flagged[r][i]; })
+          << leds([&](std::size_t i) {
+               return r < run.flagged.size() && i < run.flagged[r].size() && run.flagged[r][i];
+             })
           << ',' << quoted(o.fix.message) << '\n';
     }
   }
