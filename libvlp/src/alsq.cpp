@@ -568,13 +568,18 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   for (const Obs& o : obs) fix.used.push_back(o.index);
   std::sort(fix.used.begin(), fix.used.end());
   finish<D>(problem(obs), fix);
+  // The likelihood ratio w = exp(-dchi2 / 2) of a fit of chi2 against the best's (chi2
+  // in units of the variance factor when R = C_R I, estimated from the best's dof).
+  const auto likelihood_ratio = [&](double chi2, double best_chi2, std::size_t best_dof) {
+    const double d = static_cast<double>(best_dof);
+    const double scale = scaleless ? (d > 0.0 ? std::max(best_chi2 / d, 1e-300) : 0.0) : 1.0;
+    return scale > 0.0 ? std::exp(-0.5 * (chi2 - best_chi2) / scale) : 0.0;
+  };
   // Two minima that fit about equally well: the fix's covariance describes the mixture
-  // of both about the better one, P + p2 d d^T with p2 = w / (1 + w), w = exp(-dchi2 / 2)
-  // the rival's likelihood ratio (chi2 in units of the variance factor when R = C_R I).
+  // of both about the better one, P + p2 d d^T with p2 = w / (1 + w), w the rival's
+  // likelihood ratio.
   if (best.rival.allFinite() && std::isfinite(best.chi2)) {
-    const double dof_now = static_cast<double>(dof(obs));
-    const double scale = scaleless ? (dof_now > 0.0 ? std::max(best.chi2 / dof_now, 1e-300) : 0.0) : 1.0;
-    const double w = scale > 0.0 ? std::exp(-0.5 * (best.rival_chi2 - best.chi2) / scale) : 0.0;
+    const double w = likelihood_ratio(best.rival_chi2, best.chi2, dof(obs));
     if (w > 1e-6) {
       const Eigen::Vector2d d = (best.rival - best.position).head<2>();
       fix.covariance.topLeftCorner<2, 2>() += (w / (1.0 + w)) * d * d.transpose();
@@ -584,12 +589,11 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   }
   // An ambiguous drop: the fix is one of several that pass, weighted the same way.
   if (!alternatives.empty() && std::isfinite(chosen_chi2)) {
-    const double dof_then = static_cast<double>(fix.used.size() + fix.dropped.size() - 1 - unknowns);
-    const double scale = scaleless ? (dof_then > 0.0 ? std::max(chosen_chi2 / dof_then, 1e-300) : 0.0) : 1.0;
+    const std::size_t dof_then = fix.used.size() + fix.dropped.size() - 1 - unknowns;
     std::vector<double> w;
     double sum = 1.0;
     for (const Refined& r : alternatives) {
-      w.push_back(scale > 0.0 ? std::exp(-0.5 * (r.chi2 - chosen_chi2) / scale) : 0.0);
+      w.push_back(likelihood_ratio(r.chi2, chosen_chi2, dof_then));
       sum += w.back();
     }
     std::string ids;

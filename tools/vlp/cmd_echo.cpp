@@ -9,6 +9,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "command.hpp"
 #include "sample_json.hpp"
@@ -77,13 +78,19 @@ const std::map<std::string, int (*)(const EchoOptions&)> kTopics = {
     {"fix", &echo<vlp_Fix>},             {"track", &echo<vlp_TrackState>},
     {"truth", &echo<vlp_Truth>},         {"heading", &echo<vlp_Heading>}};
 
+std::vector<std::string> topic_names() {
+  std::vector<std::string> names;
+  for (const auto& [name, run] : kTopics) names.push_back(name);
+  return names;
+}
+
 const vlp::tool::Registrar reg{
     "echo", "print a pipeline topic as JSON lines (DDS; honours $CYCLONEDDS_URI)",
     [](CLI::App& app) -> vlp::tool::Runner {
       auto o = std::make_shared<EchoOptions>();
       app.add_option("topic", o->topic, "samples, status, rss, noise, fix, track, truth or heading")
           ->required()
-          ->check(CLI::IsMember({"samples", "status", "rss", "noise", "fix", "track", "truth", "heading"}));
+          ->check(CLI::IsMember(topic_names()));
       app.add_option("--receiver", o->receiver, "only this receiver id");
       app.add_option("--count", o->count, "stop after this many samples (exit 1 if the timeout "
                                           "comes first)");

@@ -331,7 +331,7 @@ void write_rows(const std::string& path, const RoomMap& map, const std::vector<F
       const TrackerOutput& o = st.runs[k].outputs[r];
       const Eigen::Vector2d& truth = run.truth_m[r];
       const Eigen::Vector2d fix = o.fix.position_m.head<2>();
-      const auto sd = [&](int k) { return o.have_track ? std::sqrt(o.covariance(k, k)) : std::nan(""); };
+      const auto sd = [&](int axis) { return o.have_track ? std::sqrt(o.covariance(axis, axis)) : std::nan(""); };
       out << quoted(run.name) << ',' << run.t_s[r] << ',' << truth.x() << ',' << truth.y() << ','
           << to_string(o.step.status) << ',' << o.position_m.x() << ',' << o.position_m.y() << ',' << sd(0) << ','
           << sd(1) << ',' << (o.position_m - truth).norm() << ',' << o.tilt.x() << ',' << o.tilt.y() << ','
