@@ -97,6 +97,7 @@ TEST(ChiSquareQuantile, RejectsBadArguments) {
 TEST(FixStatus, ToString) {
   EXPECT_EQ(vlp::to_string(vlp::FixStatus::ok), "ok");
   EXPECT_EQ(vlp::to_string(vlp::FixStatus::outliers_dropped), "outliers_dropped");
+  EXPECT_EQ(vlp::to_string(vlp::FixStatus::ambiguous), "ambiguous");
   EXPECT_EQ(vlp::to_string(vlp::FixStatus::too_few_leds), "too_few_leds");
   EXPECT_EQ(vlp::to_string(vlp::FixStatus::no_convergence), "no_convergence");
   EXPECT_EQ(vlp::to_string(vlp::FixStatus::bad_input), "bad_input");
@@ -474,7 +475,8 @@ double rmse(const vlp::PositionSolver& solver, const Eigen::Vector3d& truth, con
   double sum = 0.0;
   for (int t = 0; t < trials; ++t) {
     const vlp::Fix fix = solver.solve(noisy(solver.map(), truth, noise_sigma, rng), solver_sigma);
-    EXPECT_TRUE(fix.ok()) << fix.message;
+    // Every estimate counts, an ambiguous one (a false alarm of the residual test) too.
+    EXPECT_TRUE(fix.has_position()) << fix.message;
     sum += (fix.position_m - truth).head<2>().squaredNorm();
   }
   return std::sqrt(sum / trials);
@@ -566,8 +568,10 @@ TEST(Outliers, FalseDropRateMatchesConfiguredProbability) {
   for (int t = 0; t < trials; ++t) {
     const Eigen::Vector2d& xy = locations[t % locations.size()];
     const vlp::Fix fix = solver.solve(noisy(solver.map(), at_receiver(solver.map(), xy.x(), xy.y()), sigma, rng), sigma);
-    // After a (false) drop the 4 LEDs left may fail the 5 % test again: inconsistent.
-    ASSERT_TRUE(fix.ok() || (fix.status == vlp::FixStatus::inconsistent && !fix.dropped.empty())) << fix.message;
+    // After a (false) drop the 4 LEDs left may fail the 5 % test again: inconsistent; or
+    // leaving out another LED may pass it too: ambiguous.
+    ASSERT_TRUE(fix.has_position() || (fix.status == vlp::FixStatus::inconsistent && !fix.dropped.empty()))
+        << fix.message;
     drops += !fix.dropped.empty();
   }
   // Binomial(5000, 0.05): mean 250, sd 15.4; 4 sd either side.
@@ -686,7 +690,9 @@ TEST(Outliers, AmbiguousDropNamesItsSuspectsAndItsCovarianceHoldsTheTruth) {
     const vlp::Fix fix = solver.solve(z, sigma);
     if (fix.suspects.empty()) continue;
     ++ambiguous;
-    EXPECT_TRUE(fix.ok()) << fix.message;
+    EXPECT_EQ(fix.status, vlp::FixStatus::ambiguous) << fix.message;
+    EXPECT_FALSE(fix.ok()) << fix.message;
+    EXPECT_TRUE(fix.has_position()) << fix.message;
     named += std::find(fix.suspects.begin(), fix.suspects.end(), led) != fix.suspects.end();
     EXPECT_NE(std::find(fix.suspects.begin(), fix.suspects.end(), fix.dropped.at(0)), fix.suspects.end());
     EXPECT_NE(fix.message.find("not identifiable"), std::string::npos) << fix.message;
@@ -700,4 +706,72 @@ TEST(Outliers, AmbiguousDropNamesItsSuspectsAndItsCovarianceHoldsTheTruth) {
   ASSERT_GE(ambiguous, 100);
   EXPECT_GE(named, 0.99 * ambiguous);
   EXPECT_GE(inside, 0.9 * ambiguous);
+}
+
+// Two lamps dimmed to half: the fix drops LEDs one at a time, and two blocked lamps and
+// a clear one can fit each other as well as the three clear ones; three clear LEDs in a
+// line fit the truth and its mirror image equally. Where another set of as many LEDs
+// passes the residual test too, or a mirror inside the room is likely, the fix is
+// ambiguous, not ok. Before, all 1132 fixes that dropped two LEDs were ok, 430 of them
+// more than 0.5 m off (309 of those had dropped a clear LED), and the truth was inside
+// the 95 % ellipse of 742 (66 %).
+TEST(Outliers, TwoDimmedLampsWhereAnotherSetPassesTooTheFixIsNotOk) {
+  const vlp::PositionSolver solver(vlp::paper_darkroom());
+  const Eigen::VectorXd sigma = (Eigen::VectorXd(5) << 0.0004, 0.001, 0.0002, 0.002, 0.0006).finished();
+  std::mt19937_64 rng(22);
+  std::uniform_real_distribution<double> u(0.3, 4.7);
+  int dropped_two = 0, ok = 0, ok_far = 0, ambiguous = 0, inside = 0;
+  for (int t = 0; t < 4000; ++t) {
+    const std::size_t a = static_cast<std::size_t>(t % 5), b = (a + 1 + static_cast<std::size_t>(t / 5) % 4) % 5;
+    const Eigen::Vector3d truth = at_receiver(solver.map(), u(rng), u(rng));
+    Eigen::VectorXd z = noisy(solver.map(), truth, sigma, rng);
+    z[static_cast<Eigen::Index>(a)] *= 0.5;
+    z[static_cast<Eigen::Index>(b)] *= 0.5;
+    const vlp::Fix fix = solver.solve(z, sigma);
+    if (fix.dropped.size() < 2 || !fix.has_position()) continue;
+    ++dropped_two;
+    const Eigen::Vector2d e = (fix.position_m - truth).head<2>();
+    inside += e.dot(fix.covariance.topLeftCorner<2, 2>().ldlt().solve(e)) <= 5.991;  // chi-square 2 dof, 95 %
+    if (fix.ok()) {
+      ++ok;
+      ok_far += e.norm() > 0.5;
+    } else {
+      ASSERT_EQ(fix.status, vlp::FixStatus::ambiguous) << fix.message;
+      EXPECT_NE(fix.message.find("not identifiable"), std::string::npos) << fix.message;
+      ++ambiguous;
+    }
+  }
+  // When written: 1153 fixes dropped two LEDs, 845 ambiguous; none of the 308 ok more
+  // than 0.5 m off; the truth inside the 95 % ellipse on 1011 (88 %).
+  std::printf("%d fixes dropped two LEDs: %d ambiguous, %d ok (%d of them more than 0.5 m off); truth inside the "
+              "95 %% ellipse on %d\n",
+              dropped_two, ambiguous, ok, ok_far, inside);
+  ASSERT_GE(dropped_two, 500);
+  EXPECT_GE(ambiguous, dropped_two / 2);
+  EXPECT_LE(ok_far, 0.01 * ok);
+  EXPECT_GE(inside, 0.85 * dropped_two);
+}
+
+// With 12 LEDs in view and two blocked there are 65 other pairs to leave out: the fix
+// tries the 64 that share an LED with its own first and says that the rest were not.
+TEST(Outliers, ManyLedsTheOtherSetsNotTriedAreNamed) {
+  vlp::RoomMap map;
+  map.name = "grid-12";
+  map.size_m = {6.0, 4.5, 3.0};
+  map.receiver = {1.0, 1.0};
+  for (int i = 0; i < 12; ++i)
+    map.leds.push_back({"L" + std::to_string(i + 1), {0.75 + 1.5 * (i % 4), 0.75 + 1.5 * (i / 4), 3.0},
+                        1000.0 + 100.0 * i, 1.0, 1.0});
+  const vlp::PositionSolver solver(map);
+  const Eigen::VectorXd sigma = Eigen::VectorXd::Constant(12, 1e-4);
+  const Eigen::Vector3d truth = at_receiver(map, 2.6, 2.1);
+  Eigen::VectorXd z = noiseless(map, truth);
+  z[5] *= 0.3;  // L6 and L7, the two nearest
+  z[6] *= 0.3;
+  const vlp::Fix fix = solver.solve(z, sigma);
+  ASSERT_EQ(fix.status, vlp::FixStatus::outliers_dropped) << fix.message;
+  EXPECT_THAT(fix.dropped, testing::UnorderedElementsAre(5u, 6u));
+  EXPECT_THAT(fix.message,
+              testing::HasSubstr("64 other sets of 2 LEDs left out tried, none passes; the rest were not"));
+  EXPECT_LT((fix.position_m - truth).norm(), 1e-6);
 }

@@ -18,6 +18,7 @@ std::string_view to_string(FixStatus s) {
   switch (s) {
     case FixStatus::ok: return "ok";
     case FixStatus::outliers_dropped: return "outliers_dropped";
+    case FixStatus::ambiguous: return "ambiguous";
     case FixStatus::too_few_leds: return "too_few_leds";
     case FixStatus::no_convergence: return "no_convergence";
     case FixStatus::bad_input: return "bad_input";
@@ -46,6 +47,7 @@ void AlsqConfig::validate() const {
   if (estimate_tilt && solve_height) fail("estimate_tilt", "cannot be combined with solve_height");
   if (!(tilt_prior_sigma > 0.0) || !std::isfinite(tilt_prior_sigma))
     fail("tilt_prior_sigma", "must be finite and > 0");
+  if (!(rival_probability > 0.0 && rival_probability <= 1.0)) fail("rival_probability", "must be in (0, 1]");
   if (!(outside_room_margin_m >= 0.0) || !std::isfinite(outside_room_margin_m))
     fail("outside_room_margin_m", "must be finite and >= 0");
 }
@@ -507,9 +509,39 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   };
   std::string note;
   bool inconsistent = false;
-  // Of an ambiguous first drop: the fits leaving out another suspect, and the chosen one's chi2.
+  // Of an ambiguous drop: the fits leaving out other LEDs, the chosen one's chi2 and dof.
   std::vector<Refined> alternatives;
   double chosen_chi2 = std::numeric_limits<double>::quiet_NaN();
+  std::size_t chosen_dof = 0;
+  bool ambiguous = false;  // at any drop
+  // A blocked LED reads below what the others say it should; one that reads above it is
+  // kept (the model, not the light, is off there).
+  const auto reads_low = [&](const Eigen::Vector3d& position, const Eigen::Vector2d& tilt,
+                              const std::vector<Obs>& left_out) {
+    const Eigen::Vector3d n = D == 4 ? slope_normal(tilt.x(), tilt.y()) : map.receiver.normal;
+    return !c.reject_only_low || std::all_of(left_out.begin(), left_out.end(), [&](const Obs& o) {
+             return o.rss < rss(*o.led, order, position, n);
+           });
+  };
+  // The fit of a subset as a drop of `left_out` explains it: of its two minima (a mirror
+  // pair, with three LEDs in a line) the ones where every LED left out reads low. Not
+  // converged when neither does.
+  const auto explaining = [&](Refined r, const std::vector<Obs>& left_out) {
+    if (!r.converged) return r;
+    const bool here = reads_low(r.position, r.tilt, left_out);
+    const bool there = r.rival.allFinite() && reads_low(r.rival, r.tilt, left_out);
+    if (!here && !there) r.converged = false;
+    if (!here && there) {
+      r.position = r.rival;
+      r.chi2 = r.rival_chi2;
+    }
+    if (!here || !there) {
+      r.rival.setConstant(std::numeric_limits<double>::quiet_NaN());
+      r.rival_chi2 = std::numeric_limits<double>::infinity();
+    }
+    return r;
+  };
+  const std::vector<Obs> all = obs;
   if (c.reject_outliers && !consistent(best, obs)) {
     if (obs.size() < unknowns + 2) {
       inconsistent = true;
@@ -526,13 +558,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       for (std::size_t j = 0; j < obs.size(); ++j) {
         subset = obs;
         subset.erase(subset.begin() + static_cast<std::ptrdiff_t>(j));
-        const Refined r = solve_subset(subset);
-        if (c.reject_only_low && r.converged) {
-          // A blocked LED reads below what the others say it should; one that reads above
-          // it is kept (the model, not the light, is off there).
-          const Eigen::Vector3d n = D == 4 ? slope_normal(r.tilt.x(), r.tilt.y()) : map.receiver.normal;
-          if (!(obs[j].rss < rss(*obs[j].led, order, r.position, n))) continue;
-        }
+        const Refined r = explaining(solve_subset(subset), {obs[j]});
         if (r.converged && r.chi2 <= chi2_limit[dof(subset)]) passing.emplace_back(j, r);
         if (r.converged && r.chi2 < best_subset.chi2) {
           best_subset = r;
@@ -541,15 +567,20 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       }
       if (worst == obs.size()) break;
       // Another LED left out passes the test too: this frame cannot tell which is off
-      // (with clean data the test's false alarms are mostly so). The suspects tell a
-      // track; the alternatives are kept for the covariance below.
-      if (passing.size() > 1 && fix.dropped.empty()) {
+      // (with clean data the test's false alarms are mostly so). The suspects (of the
+      // first drop) tell a track; the alternatives are kept for the covariance below.
+      if (passing.size() > 1 && !ambiguous) {
+        ambiguous = true;
         chosen_chi2 = best_subset.chi2;
+        chosen_dof = dof(obs) - 1;
         for (const auto& [j, r] : passing) {
-          fix.suspects.push_back(obs[j].index);
+          if (fix.dropped.empty()) fix.suspects.push_back(obs[j].index);
           if (j != worst) alternatives.push_back(r);
         }
         std::sort(fix.suspects.begin(), fix.suspects.end());
+        if (!fix.dropped.empty())
+          note += "; then leaving out " + map.leds[obs[worst].index].id +
+                  " or another LED passes the residual test: the outlier is not identifiable";
       }
       fix.dropped.push_back(obs[worst].index);
       obs.erase(obs.begin() + static_cast<std::ptrdiff_t>(worst));
@@ -559,6 +590,59 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       inconsistent = true;
       note = "; residual test still fails (chi2 " + format_g(best.chi2) + " > " +
              format_g(chi2_limit[dof(obs)]) + ")";
+    }
+    // Dropping one LED at a time follows one path; after two or more drops another set of
+    // as many LEDs may pass the test too (with three of five lamps blocked, two of them and
+    // a clear one fitted each other; two dimmed lamps of five, the three clear LEDs in a
+    // line and their fit on the mirror). Tried: the other sets of as many LEDs left out,
+    // those that share the most with the chosen one first, at most kOtherSets fits.
+    if (!inconsistent && !ambiguous && fix.dropped.size() >= 2) {
+      constexpr std::size_t kOtherSets = 64;
+      const std::size_t k = fix.dropped.size();
+      const auto was_dropped = [&](const Obs& o) {
+        return std::find(fix.dropped.begin(), fix.dropped.end(), o.index) != fix.dropped.end();
+      };
+      std::vector<std::vector<bool>> sets;  // true: left out
+      std::vector<bool> out(all.size(), false);
+      std::fill(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(k), true);
+      bool listed_all = true;
+      do {
+        bool chosen = true;
+        for (std::size_t j = 0; j < all.size(); ++j) chosen = chosen && out[j] == was_dropped(all[j]);
+        if (!chosen) sets.push_back(out);
+        listed_all = sets.size() < 4096;
+      } while (listed_all && std::prev_permutation(out.begin(), out.end()));
+      const auto shared = [&](const std::vector<bool>& v) {
+        std::size_t n = 0;
+        for (std::size_t j = 0; j < all.size(); ++j) n += v[j] && was_dropped(all[j]);
+        return n;
+      };
+      std::stable_sort(sets.begin(), sets.end(),
+                       [&](const auto& a, const auto& b) { return shared(a) > shared(b); });
+      std::string ids;  // of the first other set that passes
+      int others = 0;
+      std::vector<Obs> kept, left;
+      const std::size_t tried = std::min(sets.size(), kOtherSets);
+      for (std::size_t s = 0; s < tried; ++s) {
+        kept.clear();
+        left.clear();
+        for (std::size_t j = 0; j < all.size(); ++j) (sets[s][j] ? left : kept).push_back(all[j]);
+        const Refined r = explaining(solve_subset(kept), left);
+        if (!r.converged || !consistent(r, kept)) continue;
+        alternatives.push_back(r);
+        if (others++ == 0)
+          for (const Obs& o : left) ids += (ids.empty() ? "" : ", ") + map.leds[o.index].id;
+      }
+      if (others > 0) {
+        ambiguous = true;
+        chosen_chi2 = best.chi2;
+        chosen_dof = dof(obs);
+        note += "; leaving out " + ids + (others > 1 ? " (or " + std::to_string(others - 1) + " other sets)" : "") +
+                " instead passes the residual test too: the outliers are not identifiable";
+      } else if (!listed_all || tried < sets.size()) {
+        note += "; " + std::to_string(tried) + " other sets of " + std::to_string(k) +
+                " LEDs left out tried, none passes; the rest were not";
+      }
     }
   }
 
@@ -582,25 +666,43 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     const double w = likelihood_ratio(best.rival_chi2, best.chi2, dof(obs));
     if (w > 1e-6) {
       const Eigen::Vector2d d = (best.rival - best.position).head<2>();
+      // Two solutions, not one flat minimum (below an LED) seen twice: the point halfway
+      // between them fits worse by more than the residual test allows. A rival beyond the
+      // walls (the mirror of a fix near one) is no place the receiver could be.
+      State<D> mid = start_state<D>(0.5 * (best.position + best.rival));
+      if constexpr (D == 4) mid.template tail<2>() = best.tilt;
+      Normal<D> N;
+      State<D> g;
+      double mid_chi2 = std::numeric_limits<double>::infinity();
+      const bool apart = !problem(obs).linearize(mid, N, g, mid_chi2) ||
+                         likelihood_ratio(mid_chi2, best.chi2, dof(obs)) < std::exp(-0.5 * chi2_limit[dof(obs)]);
+      const double m = c.outside_room_margin_m;
+      const bool in_room = best.rival.x() >= -m && best.rival.y() >= -m && best.rival.x() <= map.size_m.x() + m &&
+                           best.rival.y() <= map.size_m.y() + m;
       fix.covariance.topLeftCorner<2, 2>() += (w / (1.0 + w)) * d * d.transpose();
       note += "; a second solution at (" + format_g(best.rival.x()) + ", " + format_g(best.rival.y()) +
               ") m fits nearly as well (likelihood ratio " + format_g(w) + ")";
+      if (apart && in_room && w / (1.0 + w) >= c.rival_probability) {
+        ambiguous = true;
+        note += ": the position is not identifiable";
+      }
     }
   }
   // An ambiguous drop: the fix is one of several that pass, weighted the same way.
   if (!alternatives.empty() && std::isfinite(chosen_chi2)) {
-    const std::size_t dof_then = fix.used.size() + fix.dropped.size() - 1 - unknowns;
     std::vector<double> w;
     double sum = 1.0;
     for (const Refined& r : alternatives) {
-      w.push_back(likelihood_ratio(r.chi2, chosen_chi2, dof_then));
+      w.push_back(likelihood_ratio(r.chi2, chosen_chi2, chosen_dof));
       sum += w.back();
     }
-    std::string ids;
     for (std::size_t k = 0; k < alternatives.size(); ++k) {
       const Eigen::Vector2d d = (alternatives[k].position - best.position).head<2>();
       fix.covariance.topLeftCorner<2, 2>() += (w[k] / sum) * d * d.transpose();
     }
+  }
+  if (!fix.suspects.empty()) {
+    std::string ids;
     for (const std::size_t i : fix.suspects) ids += (ids.empty() ? "" : ", ") + map.leds[i].id;
     note += "; leaving out any one of " + ids + " passes the residual test: the outlier is not identifiable";
   }
@@ -621,11 +723,11 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     fix.status = FixStatus::inconsistent;
     fix.message = "converged with " + std::to_string(obs.size()) + " LEDs" + note;
   } else if (fix.dropped.empty()) {
-    fix.status = FixStatus::ok;
+    fix.status = ambiguous ? FixStatus::ambiguous : FixStatus::ok;
     fix.message = "converged in " + std::to_string(fix.iterations) + " iterations with " +
                   std::to_string(obs.size()) + " LEDs" + note;
   } else {
-    fix.status = FixStatus::outliers_dropped;
+    fix.status = ambiguous ? FixStatus::ambiguous : FixStatus::outliers_dropped;
     std::string ids;
     for (std::size_t i : fix.dropped) ids += (ids.empty() ? "" : ", ") + map.leds[i].id;
     fix.message = "dropped outlier LED(s) " + ids + "; converged with " + std::to_string(obs.size()) +

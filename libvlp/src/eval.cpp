@@ -64,13 +64,15 @@ double median(std::vector<double> v) {
   return *mid;
 }
 
-// Solves every vector of a sequence, appending horizontal errors to `errors`.
+// Solves every vector of a sequence, appending horizontal errors to `errors`. Every
+// position counts, ambiguous ones too: leaving out the fixes that say they may be off
+// would flatter the error statistics.
 struct Tally {
   std::vector<double> errors;
   std::vector<double> hdops;
   std::size_t failures = 0;
   void add(const Fix& fix, const Eigen::Vector2d& truth) {
-    if (!fix.ok()) {
+    if (!fix.has_position()) {
       ++failures;
       return;
     }

@@ -192,7 +192,7 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
 
     RunTallies t;
     const auto add_fix = [&](Tally& tally, const Fix& f, const Eigen::Vector2d& truth) {
-      tally.add(f.ok(), f.position_m.head<2>(), f.covariance.topLeftCorner<2, 2>(), f.ok(), truth, map,
+      tally.add(f.has_position(), f.position_m.head<2>(), f.covariance.topLeftCorner<2, 2>(), f.ok(), truth, map,
                 config.ok_error_m);
     };
     for (std::size_t r = 0; r < run.rss.size(); ++r) {

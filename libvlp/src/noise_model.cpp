@@ -74,7 +74,7 @@ Eigen::VectorXd ModelErrorEstimator::sigma_or_estimate(const Eigen::VectorXd& me
 
 void ModelErrorEstimator::add(const Fix& fix, const Eigen::VectorXd& rss, const Eigen::VectorXd& sigma) {
   const Eigen::Index n = prior_.size();
-  if (!fix.ok() || fix.residual.size() != n || fix.redundancy.size() != n || rss.size() != n) return;
+  if (!fix.has_position() || fix.residual.size() != n || fix.redundancy.size() != n || rss.size() != n) return;
   fixes_ = forget_ * fixes_ + 1.0;
   for (Eigen::Index i = 0; i < n; ++i) {
     const double v = fix.residual[i], r = fix.redundancy[i];

@@ -100,12 +100,14 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     fix_sigma = observation_sigma(rss, model_error_.sigma_or_estimate(white), model_error_.model_error());
   }
   out.fix = solver_.solve(rss, fix_sigma);
+  // The track uses every fix with a position, ambiguous ones too: their covariance spans
+  // the alternatives, and the track can tell a dropped LED's suspects apart (below).
   const Fix& fix = out.fix;
   ekf_sigma = fix_sigma;
   const bool scaleless = fix_sigma.size() == 0;
   if (scaleless) {
     // The variance factor while R = C_R I (see the top of tracker.hpp).
-    if (fix.ok() && fix.used.size() > 2 && std::isfinite(fix.chi2)) {
+    if (fix.has_position() && fix.used.size() > 2 && std::isfinite(fix.chi2)) {
       factor_sum_ += fix.chi2 / static_cast<double>(fix.used.size() - 2);
       ++factor_count_;
     }
@@ -172,7 +174,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   for (Eigen::Index i = 0; i < n; ++i) any_seen |= std::isfinite(rss[i]) && rss[i] > 0.0;
 
   if (!filter_.initialized()) {
-    if (fix.ok()) {
+    if (fix.has_position()) {
       initialize(fix_for_ekf(), t_s, out, "initialised from the fix");
     } else if (any_seen) {
       // No fix yet (e.g. two LEDs in view): start from the whole room, an honest prior,
@@ -195,11 +197,12 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   }
 
   const std::optional<Eigen::Vector2d> start =
-      fix.ok() ? std::optional<Eigen::Vector2d>(fix.position_m.head<2>()) : std::nullopt;
+      fix.has_position() ? std::optional<Eigen::Vector2d>(fix.position_m.head<2>()) : std::nullopt;
   out.step = filter_.update(t_s, rss_ekf, ekf_sigma, start);
   TrackStep& st = out.step;
   if (st.status == TrackStatus::not_initialized) {  // a gap longer than max_dt_s
-    if (fix.ok()) initialize(fix_for_ekf(), t_s, out, "re-initialised from the fix after a gap: " + st.message);
+    if (fix.has_position())
+      initialize(fix_for_ekf(), t_s, out, "re-initialised from the fix after a gap: " + st.message);
     finish();
     return out;
   }
@@ -216,19 +219,19 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   const bool nis_high = st.leds_used > 0 && st.nis > nis_limit_[static_cast<std::size_t>(st.leds_used)];
   nis_run_ = nis_high ? nis_run_ + 1 : (st.leds_used > 0 ? 0 : nis_run_);
   bool disagree = false;
-  if (fix.ok()) {
+  if (fix.has_position()) {
     const Eigen::Vector2d d = Eigen::Vector2d(filter_.x_m(), filter_.y_m()) - fix.position_m.head<2>();
     const Eigen::Matrix2d C = filter_.covariance().topLeftCorner<2, 2>() + fix_for_ekf().covariance.topLeftCorner<2, 2>();
     const Eigen::LDLT<Eigen::Matrix2d> ldlt(C);
     disagree = ldlt.info() == Eigen::Success && d.dot(ldlt.solve(d)) > disagree_chi2_;
   }
-  disagree_run_ = disagree ? disagree_run_ + 1 : (fix.ok() ? 0 : disagree_run_);
+  disagree_run_ = disagree ? disagree_run_ + 1 : (fix.has_position() ? 0 : disagree_run_);
   // One test or another failing frame after frame is a lost track too: a track 2 m off
   // with a wild velocity was gated, then beyond its NIS bound, then off the fix, in turn.
-  const bool judged = all_gated || st.leds_used > 0 || fix.ok();
+  const bool judged = all_gated || st.leds_used > 0 || fix.has_position();
   any_run_ = (all_gated || nis_high || disagree) ? any_run_ + 1 : (judged ? 0 : any_run_);
   const int worst = std::max({gated_run_, nis_run_, disagree_run_, any_run_});
-  if (worst >= config_.lost_after_frames && fix.ok()) {
+  if (worst >= config_.lost_after_frames && fix.has_position()) {
     const std::string why = gated_run_ >= config_.lost_after_frames   ? "every LED gated"
                             : nis_run_ >= config_.lost_after_frames   ? "innovations beyond their bound"
                             : disagree_run_ >= config_.lost_after_frames ? "track and fix disagree"

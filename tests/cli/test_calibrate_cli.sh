@@ -64,6 +64,13 @@ check "tracker: no position outside the room" "jq -e 'all(.runs[]; .track.outsid
 # Issue 6: no output more than 0.5 m from the truth is reported ok (2 were, on the tilted
 # run, before the tracker chose among a fix's suspects).
 check "tracker: nothing reported ok more than 0.5 m off" "jq -e 'all(.runs[]; .track.ok_far == 0)' $work/field.json >/dev/null"
+# Nor is a fix with the model error, the tracker's own (5 were before ambiguous fixes
+# stopped counting as ok).
+check "model-error fixes: nothing reported ok more than 0.5 m off" \
+  "jq -e 'all(.runs[]; .model_error.ok_far == 0)' $work/field.json >/dev/null"
+check "--rows: an ambiguous fix more than 0.5 m off says why" \
+  "awk -F, 'NR > 1 && \$13 == \"ambiguous\" && \$16 > 0.5 { n++; if (\$0 !~ /not identifiable/) bad++ }
+            END { exit !(n > 0 && bad == 0) }' $work/rows.csv"
 # --rows: one line per row of every run, the same errors as the summary.
 check "--rows: a header and a line for every row" \
   "[[ \$(head -1 $work/rows.csv | cut -d, -f1-5) == run,t_s,true_x_m,true_y_m,track_status && \$(( \$(wc -l <$work/rows.csv) - 1 )) -eq \$(jq '.all.track.rows' $work/field.json) ]]"

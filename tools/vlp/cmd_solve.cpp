@@ -68,7 +68,7 @@ int run_solve(const SolveOptions& o) {
         j["tilt_deg"] = {std::atan(fix.tilt.x()) * 180.0 / std::numbers::pi,
                          std::atan(fix.tilt.y()) * 180.0 / std::numbers::pi};
       if (!fix.message.empty()) j["message"] = fix.message;
-      if (truth_x && truth_y && fix.ok())
+      if (truth_x && truth_y && fix.has_position())
         j["error_m"] = std::hypot(fix.position_m.x() - row.extra[*truth_x],
                                   fix.position_m.y() - row.extra[*truth_y]);
       std::cout << j.dump() << "\n";  // nlohmann writes NaN as null

@@ -336,7 +336,7 @@ void write_rows(const std::string& path, const RoomMap& map, const std::vector<F
           << to_string(o.step.status) << ',' << o.position_m.x() << ',' << o.position_m.y() << ',' << sd(0) << ','
           << sd(1) << ',' << (o.position_m - truth).norm() << ',' << o.tilt.x() << ',' << o.tilt.y() << ','
           << to_string(o.fix.status) << ',' << fix.x() << ',' << fix.y() << ','
-          << (o.fix.ok() ? (fix - truth).norm() : std::nan("")) << ','
+          << (o.fix.has_position() ? (fix - truth).norm() : std::nan("")) << ','
           << leds([&](std::size_t i) { return std::find(o.rejected.begin(), o.rejected.end(), i) != o.rejected.end(); })
           << ','
           << leds([&](std::size_t i) {

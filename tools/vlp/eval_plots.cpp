@@ -22,7 +22,7 @@ struct Errors {
   std::vector<double> e;
   std::size_t failures = 0;
   void add(const Fix& fix, const Eigen::Vector2d& truth) {
-    if (!fix.ok()) {
+    if (!fix.has_position()) {
       ++failures;
       return;
     }

@@ -20,6 +20,10 @@ namespace vlp {
 enum class FixStatus {
   ok,
   outliers_dropped,  // converged after dropping LEDs whose RSS disagreed (e.g. a blocked lamp)
+  // The residual test failed and leaving out another LED would have passed it as well:
+  // the frame cannot tell which LED is off. A position with a covariance that spans the
+  // fits without each suspect, but not one the fix stands behind (not ok()).
+  ambiguous,
   too_few_leds,      // fewer usable LEDs than unknowns + 1 (3 in 2-D, 4 in 3-D)
   no_convergence,
   bad_input,         // wrong vector sizes and the like
@@ -71,6 +75,10 @@ struct AlsqConfig {
   // Drop only an LED that reads below what the others predict (blocked, shadowed): on
   // real data the brighter-than-modelled reading is mostly the model's own error.
   bool reject_only_low = true;
+  // A second minimum of the fit (a mirror image) inside the room, with at least this
+  // probability of being the right one (w / (1 + w) for its likelihood ratio w), makes
+  // the fix ambiguous.
+  double rival_probability = 0.05;
   // A fix further than this plus 3 of its standard deviations outside the room's walls
   // is outside_room, not ok.
   double outside_room_margin_m = 0.25;
@@ -89,7 +97,8 @@ struct Fix {
   std::vector<std::size_t> dropped;  // outliers removed (rejected, e.g. blocked), in the order they were removed
   // The residual test failed and leaving out any one of these map LEDs (the dropped one
   // among them) passes it: this frame cannot tell which is off, a track can. The
-  // covariance then spans the fits without each (weighted by their likelihoods).
+  // covariance then spans the fits without each (weighted by their likelihoods). Of the
+  // first drop; a later drop that is ambiguous too makes the status ambiguous as well.
   std::vector<std::size_t> suspects;
   // estimate_tilt: the slopes (tx, ty) of the receiver normal; NaN otherwise.
   Eigen::Vector2d tilt = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
@@ -99,7 +108,11 @@ struct Fix {
   // online estimate of the model error needs.
   Eigen::VectorXd residual;
   Eigen::VectorXd redundancy;
+  // A position the fix stands behind.
   bool ok() const { return status == FixStatus::ok || status == FixStatus::outliers_dropped; }
+  // A position with a covariance that describes it: ok, or ambiguous (what a track, which
+  // can tell the suspects apart, and error statistics over every estimate use).
+  bool has_position() const { return ok() || status == FixStatus::ambiguous; }
 };
 
 class PositionSolver {
