@@ -122,14 +122,13 @@ TEST(MonitorChurn, FreshIdsLeaveMemoryBoundedAndHonestReceiversInTheSummary) {
   ASSERT_TRUE(per.contains("rx-during")) << s.dump();
   // Every fix of rx-before; of rx-during all but those of its first frames: refused as
   // busy, it is admitted at its third knock (truth, fix and track each knock), within
-  // its first two frames. On an idle machine that is all it loses; with the 2 cores
-  // loaded (ctest -j2) it lost 4-6 of ~97 more, to the readers' renewals under this
-  // churn (~100k fresh ids/s, a renewal every ~80 ms) or to admission: not solved yet
-  // (issue 9's note), so up to 5 % more is tolerated here, and counted.
+  // its first two frames. It then stays: the churn's ids, each sent once, are displaced
+  // before it (before, their two good frames outweighed its first one, and it lost 0-8
+  // of ~92 frames beyond its first two).
   EXPECT_EQ(per["rx-before"]["fixes"].get<std::size_t>(), before.sent());
   const std::size_t during_fixes = per["rx-during"]["fixes"].get<std::size_t>();
   std::printf("rx-during: %zu fixes of %zu frames\n", during_fixes, during.sent());
-  EXPECT_GE(during_fixes + 2 + during.sent() / 20, during.sent());
+  EXPECT_GE(during_fixes + 2, during.sent());
   EXPECT_GE(during.sent(), 80u);
   for (const char* id : {"rx-before", "rx-during"}) {
     EXPECT_NEAR(per[id]["mean_error_m"].get<double>(), 0.05, 1e-9) << id;

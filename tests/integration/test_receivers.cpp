@@ -145,6 +145,31 @@ TEST(ReceiverTable, ProbationEntriesWithFewestGoodFramesGoFirst) {
   EXPECT_EQ(why, ReceiverTable<State>::Refusal::full);
 }
 
+// A flood's ids each send once, with a fix and a track that are both good: a receiver
+// that joined after them and has sent one good frame so far, but goes on sending, is
+// not the one displaced (vlp monitor under churn lost rx-during twice this way).
+TEST(ReceiverTable, QuietEntriesGoBeforeOneStillSending) {
+  ReceiverTable<State> t(limits(3), IdFilter{});
+  for (const char* id : {"bogus1", "bogus2"}) {
+    auto* e = t.admit(id, 0.0);
+    t.good(*e);
+    t.good(*e);
+  }
+  auto* joiner = t.admit("joiner", 2.5);
+  t.good(*joiner);
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_NE(t.admit("bogus" + std::to_string(3 + i), 2.6 + 0.1 * i), nullptr);
+    t.admit("joiner", 2.65 + 0.1 * i);
+    EXPECT_NE(t.find("joiner"), nullptr) << i;
+  }
+  EXPECT_EQ(t.find("bogus1"), nullptr);
+  EXPECT_EQ(t.find("bogus2"), nullptr);
+  // Of those that never came back, the longest silent goes first.
+  ASSERT_NE(t.admit("bogus5", 2.8), nullptr);
+  EXPECT_NE(t.find("joiner"), nullptr);
+  EXPECT_EQ(t.find("bogus3"), nullptr);
+}
+
 TEST(ReceiverTable, ConfiguredIdsAreAlwaysAdmittedAndOthersFiltered) {
   ReceiverTable<State> t(limits(1, 10.0, 1), IdFilter({"rx-lab-1", "rx-*"}));
   auto* x = t.admit("rx-x", 0.0);

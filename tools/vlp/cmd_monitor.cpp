@@ -19,7 +19,7 @@
 // Any peer can publish under ids it invents (issue 9): the receivers are a ReceiverTable
 // (vlp/svc/receivers.hpp) like the services', at most --max-receivers besides the ones
 // --receiver names, forgotten after --expiry-s of silence, new ids admitted at a limited
-// rate and displacing only receivers that have produced few fixes and tracks. The
+// rate and displacing only receivers on probation (those that never came back first). The
 // summary counts what was refused and removed, and keeps the row of an established
 // receiver that expired (as many as --max-receivers), so a run's honest receivers stay
 // in it.

@@ -39,6 +39,7 @@
 #include <map>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -164,6 +165,11 @@ struct ReceiverLimits {
   std::size_t max_receivers = 64;   // entries besides the configured ones
   double expiry_s = 300.0;          // silence after which an entry is removed
   std::uint64_t probation_frames = 50;  // good frames before a receiver is established
+  // A flood's ids each send once (a fix and a track under one id are both good frames):
+  // a probation entry not seen again this long after its first sample is displaced before
+  // one that came back, the longest silent first, so that they never outweigh the first
+  // frame of a receiver that goes on. Frames of one receiver come further apart.
+  double came_back_s = 0.01;
   double rate = 0.0;                // default token rate of a new entry's bucket (per s)
   double burst_s = 1.0;             // bucket capacity: this many seconds at its rate
   double new_per_s = 20.0;          // admissions of unconfigured ids per second
@@ -234,6 +240,7 @@ class ReceiverTable {
   struct Entry {
     State state{};
     TokenBucket bucket;
+    double first_seen_s = 0.0;
     double last_seen_s = 0.0;
     std::uint64_t good = 0;
     bool configured = false;
@@ -274,7 +281,7 @@ class ReceiverTable {
     if (!configured) knocks_.forget(id);
     Entry e;
     e.configured = configured;
-    e.last_seen_s = now_s;
+    e.first_seen_s = e.last_seen_s = now_s;
     e.bucket = TokenBucket(limits_.rate, limits_.rate * limits_.burst_s, now_s);
     if (!configured) ++unconfigured_;
     return &entries_.emplace(std::string(id), std::move(e)).first->second;
@@ -340,15 +347,18 @@ class ReceiverTable {
     return entries_.erase(it);
   }
 
-  // Displaces the probation entry with the fewest good frames, the longest silent first.
+  // Displaces a probation entry: one that never came back (came_back_s), the longest
+  // silent first; else the one with the fewest good frames, the longest silent first.
   bool evict_one() {
     auto victim = entries_.end();
+    const auto key = [&](const Entry& e) {
+      const bool came_back = e.last_seen_s - e.first_seen_s >= limits_.came_back_s;
+      return std::tuple(came_back, came_back ? e.good : 0, e.last_seen_s);
+    };
     for (auto it = entries_.begin(); it != entries_.end(); ++it) {
       const Entry& e = it->second;
       if (established(e)) continue;
-      if (victim == entries_.end() || e.good < victim->second.good ||
-          (e.good == victim->second.good && e.last_seen_s < victim->second.last_seen_s))
-        victim = it;
+      if (victim == entries_.end() || key(e) < key(victim->second)) victim = it;
     }
     if (victim == entries_.end()) return false;
     remove(victim, "displaced by a new id");
