@@ -753,7 +753,8 @@ TEST(Outliers, TwoDimmedLampsWhereAnotherSetPassesTooTheFixIsNotOk) {
 }
 
 // With 12 LEDs in view and two blocked there are 65 other pairs to leave out: the fix
-// tries the 64 that share an LED with its own first and says that the rest were not.
+// tries the 20 that put back one LED of its pair, then 44 of the 45 that put back both,
+// and says that the rest were not.
 TEST(Outliers, ManyLedsTheOtherSetsNotTriedAreNamed) {
   vlp::RoomMap map;
   map.name = "grid-12";

@@ -153,6 +153,7 @@ struct Refined {
   // The best other local minimum the race found, if distinct (a mirror image of the
   // solution across a line of symmetry of the lamps).
   Eigen::Vector3d rival = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  Eigen::Vector2d rival_tilt = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
   double rival_chi2 = std::numeric_limits<double>::infinity();
 };
 
@@ -414,6 +415,7 @@ Refined estimate(const Problem<D>& P, const std::vector<Eigen::Vector3d>& starts
     const Refined r = race[i].result();
     if (r.converged && r.chi2 < out.rival_chi2 && (r.position - out.position).head<2>().norm() > 0.02) {
       out.rival = r.position;
+      out.rival_tilt = r.tilt;
       out.rival_chi2 = r.chi2;
     }
   }
@@ -513,7 +515,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   std::vector<Refined> alternatives;
   double chosen_chi2 = std::numeric_limits<double>::quiet_NaN();
   std::size_t chosen_dof = 0;
-  bool ambiguous = false;  // at any drop
+  bool ambiguous = false;
   // A blocked LED reads below what the others say it should; one that reads above it is
   // kept (the model, not the light, is off there).
   const auto reads_low = [&](const Eigen::Vector3d& position, const Eigen::Vector2d& tilt,
@@ -529,14 +531,16 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   const auto explaining = [&](Refined r, const std::vector<Obs>& left_out) {
     if (!r.converged) return r;
     const bool here = reads_low(r.position, r.tilt, left_out);
-    const bool there = r.rival.allFinite() && reads_low(r.rival, r.tilt, left_out);
+    const bool there = r.rival.allFinite() && reads_low(r.rival, r.rival_tilt, left_out);
     if (!here && !there) r.converged = false;
     if (!here && there) {
       r.position = r.rival;
+      r.tilt = r.rival_tilt;
       r.chi2 = r.rival_chi2;
     }
     if (!here || !there) {
       r.rival.setConstant(std::numeric_limits<double>::quiet_NaN());
+      r.rival_tilt.setConstant(std::numeric_limits<double>::quiet_NaN());
       r.rival_chi2 = std::numeric_limits<double>::infinity();
     }
     return r;
@@ -567,9 +571,10 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       }
       if (worst == obs.size()) break;
       // Another LED left out passes the test too: this frame cannot tell which is off
-      // (with clean data the test's false alarms are mostly so). The suspects (of the
-      // first drop) tell a track; the alternatives are kept for the covariance below.
-      if (passing.size() > 1 && !ambiguous) {
+      // (with clean data the test's false alarms are mostly so). The suspects (of a first
+      // drop) tell a track; the alternatives are kept for the covariance below. The
+      // chosen subset passes as well, so this is the last drop.
+      if (passing.size() > 1) {
         ambiguous = true;
         chosen_chi2 = best_subset.chi2;
         chosen_dof = dof(obs) - 1;
@@ -594,44 +599,49 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     // Dropping one LED at a time follows one path; after two or more drops another set of
     // as many LEDs may pass the test too (with three of five lamps blocked, two of them and
     // a clear one fitted each other; two dimmed lamps of five, the three clear LEDs in a
-    // line and their fit on the mirror). Tried: the other sets of as many LEDs left out,
-    // those that share the most with the chosen one first, at most kOtherSets fits.
+    // line and their fit on the mirror). Tried: the sets that put back r of the LEDs
+    // dropped and leave out r others instead, r = 1, 2, ..., at most kOtherSets fits (only
+    // on frames with two or more drops).
     if (!inconsistent && !ambiguous && fix.dropped.size() >= 2) {
       constexpr std::size_t kOtherSets = 64;
-      const std::size_t k = fix.dropped.size();
-      const auto was_dropped = [&](const Obs& o) {
-        return std::find(fix.dropped.begin(), fix.dropped.end(), o.index) != fix.dropped.end();
-      };
-      std::vector<std::vector<bool>> sets;  // true: left out
-      std::vector<bool> out(all.size(), false);
-      std::fill(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(k), true);
-      bool listed_all = true;
-      do {
-        bool chosen = true;
-        for (std::size_t j = 0; j < all.size(); ++j) chosen = chosen && out[j] == was_dropped(all[j]);
-        if (!chosen) sets.push_back(out);
-        listed_all = sets.size() < 4096;
-      } while (listed_all && std::prev_permutation(out.begin(), out.end()));
-      const auto shared = [&](const std::vector<bool>& v) {
-        std::size_t n = 0;
-        for (std::size_t j = 0; j < all.size(); ++j) n += v[j] && was_dropped(all[j]);
-        return n;
-      };
-      std::stable_sort(sets.begin(), sets.end(),
-                       [&](const auto& a, const auto& b) { return shared(a) > shared(b); });
+      std::vector<Obs> dropped_obs;
+      for (const Obs& o : all)
+        if (std::find(fix.dropped.begin(), fix.dropped.end(), o.index) != fix.dropped.end())
+          dropped_obs.push_back(o);
+      const std::size_t k = dropped_obs.size();
+      // Each set as the LEDs left out; generated in order of r until kOtherSets + 1 (one
+      // more tells that some were left untried).
+      std::vector<std::vector<Obs>> sets;
+      for (std::size_t r = 1; r <= std::min(k, obs.size()) && sets.size() <= kOtherSets; ++r) {
+        std::vector<bool> back(k, false), out(obs.size(), false);
+        std::fill(back.begin(), back.begin() + static_cast<std::ptrdiff_t>(r), true);
+        do {
+          std::fill(out.begin(), out.end(), false);
+          std::fill(out.begin(), out.begin() + static_cast<std::ptrdiff_t>(r), true);
+          do {
+            std::vector<Obs> left;
+            for (std::size_t j = 0; j < k; ++j)
+              if (!back[j]) left.push_back(dropped_obs[j]);
+            for (std::size_t j = 0; j < obs.size(); ++j)
+              if (out[j]) left.push_back(obs[j]);
+            sets.push_back(std::move(left));
+          } while (sets.size() <= kOtherSets && std::prev_permutation(out.begin(), out.end()));
+        } while (sets.size() <= kOtherSets && std::prev_permutation(back.begin(), back.end()));
+      }
+      const std::size_t tried = std::min(sets.size(), kOtherSets);
       std::string ids;  // of the first other set that passes
       int others = 0;
-      std::vector<Obs> kept, left;
-      const std::size_t tried = std::min(sets.size(), kOtherSets);
-      for (std::size_t s = 0; s < tried; ++s) {
+      std::vector<Obs> kept;
+      for (std::size_t n = 0; n < tried; ++n) {
         kept.clear();
-        left.clear();
-        for (std::size_t j = 0; j < all.size(); ++j) (sets[s][j] ? left : kept).push_back(all[j]);
-        const Refined r = explaining(solve_subset(kept), left);
+        for (const Obs& o : all)
+          if (std::none_of(sets[n].begin(), sets[n].end(), [&](const Obs& l) { return l.index == o.index; }))
+            kept.push_back(o);
+        const Refined r = explaining(solve_subset(kept), sets[n]);
         if (!r.converged || !consistent(r, kept)) continue;
         alternatives.push_back(r);
         if (others++ == 0)
-          for (const Obs& o : left) ids += (ids.empty() ? "" : ", ") + map.leds[o.index].id;
+          for (const Obs& o : sets[n]) ids += (ids.empty() ? "" : ", ") + map.leds[o.index].id;
       }
       if (others > 0) {
         ambiguous = true;
@@ -639,7 +649,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
         chosen_dof = dof(obs);
         note += "; leaving out " + ids + (others > 1 ? " (or " + std::to_string(others - 1) + " other sets)" : "") +
                 " instead passes the residual test too: the outliers are not identifiable";
-      } else if (!listed_all || tried < sets.size()) {
+      } else if (tried < sets.size()) {
         note += "; " + std::to_string(tried) + " other sets of " + std::to_string(k) +
                 " LEDs left out tried, none passes; the rest were not";
       }
@@ -670,7 +680,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       // between them fits worse by more than the residual test allows. A rival beyond the
       // walls (the mirror of a fix near one) is no place the receiver could be.
       State<D> mid = start_state<D>(0.5 * (best.position + best.rival));
-      if constexpr (D == 4) mid.template tail<2>() = best.tilt;
+      if constexpr (D == 4) mid.template tail<2>() = 0.5 * (best.tilt + best.rival_tilt);
       Normal<D> N;
       State<D> g;
       double mid_chi2 = std::numeric_limits<double>::infinity();

@@ -145,29 +145,41 @@ TEST(ReceiverTable, ProbationEntriesWithFewestGoodFramesGoFirst) {
   EXPECT_EQ(why, ReceiverTable<State>::Refusal::full);
 }
 
-// A flood's ids each send once, with a fix and a track that are both good: a receiver
-// that joined after them and has sent one good frame so far, but goes on sending, is
-// not the one displaced (vlp monitor under churn lost rx-during twice this way).
-TEST(ReceiverTable, QuietEntriesGoBeforeOneStillSending) {
+// A flood's ids are each sent once, with one good frame: a receiver that joined after
+// them with as many good frames so far is not the one displaced (before its second frame
+// came, vlp monitor under churn displaced rx-during twice this way). A peer that sends
+// each fresh id twice, 10 ms apart, without good frames, displaces it no sooner.
+TEST(ReceiverTable, AFloodsIdsGoBeforeAJoinerWithAsManyGoodFrames) {
+  for (const bool twice : {false, true}) {
+    ReceiverTable<State> t(limits(3), IdFilter{});
+    const auto flood = [&](const std::string& id, double now) {
+      auto* e = t.admit(id, now);
+      if (!e) return false;
+      if (twice) t.admit(id, now + 0.02);
+      else t.good(*e);
+      return true;
+    };
+    ASSERT_TRUE(flood("bogus1", 0.0));
+    ASSERT_TRUE(flood("bogus2", 0.0));
+    auto* joiner = t.admit("joiner", 2.5);
+    t.good(*joiner);
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_TRUE(flood("bogus" + std::to_string(3 + i), 2.51 + 0.1 * i)) << twice << " " << i;
+      EXPECT_NE(t.find("joiner"), nullptr) << twice << " " << i;
+      t.good(*t.admit("joiner", 2.6 + 0.1 * i));  // its next frame
+    }
+    EXPECT_EQ(t.find("bogus1"), nullptr) << twice;
+    EXPECT_EQ(t.find("bogus2"), nullptr) << twice;
+  }
+  // A receiver at 1 Hz whose frames are not good yet, and a flood's ids sent once since
+  // its last frame: of entries without good frames, the ids that never came back go first.
   ReceiverTable<State> t(limits(3), IdFilter{});
-  for (const char* id : {"bogus1", "bogus2"}) {
-    auto* e = t.admit(id, 0.0);
-    t.good(*e);
-    t.good(*e);
+  t.admit("slow", 0.0);
+  t.admit("slow", 1.0);
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_NE(t.admit("bogus" + std::to_string(i), 1.1 + 0.05 * i), nullptr) << i;
+    EXPECT_NE(t.find("slow"), nullptr) << i;
   }
-  auto* joiner = t.admit("joiner", 2.5);
-  t.good(*joiner);
-  for (int i = 0; i < 2; ++i) {
-    ASSERT_NE(t.admit("bogus" + std::to_string(3 + i), 2.6 + 0.1 * i), nullptr);
-    t.admit("joiner", 2.65 + 0.1 * i);
-    EXPECT_NE(t.find("joiner"), nullptr) << i;
-  }
-  EXPECT_EQ(t.find("bogus1"), nullptr);
-  EXPECT_EQ(t.find("bogus2"), nullptr);
-  // Of those that never came back, the longest silent goes first.
-  ASSERT_NE(t.admit("bogus5", 2.8), nullptr);
-  EXPECT_NE(t.find("joiner"), nullptr);
-  EXPECT_EQ(t.find("bogus3"), nullptr);
 }
 
 TEST(ReceiverTable, ConfiguredIdsAreAlwaysAdmittedAndOthersFiltered) {

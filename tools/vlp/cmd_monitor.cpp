@@ -19,10 +19,10 @@
 // Any peer can publish under ids it invents (issue 9): the receivers are a ReceiverTable
 // (vlp/svc/receivers.hpp) like the services', at most --max-receivers besides the ones
 // --receiver names, forgotten after --expiry-s of silence, new ids admitted at a limited
-// rate and displacing only receivers on probation (those that never came back first). The
-// summary counts what was refused and removed, and keeps the row of an established
-// receiver that expired (as many as --max-receivers), so a run's honest receivers stay
-// in it.
+// rate and displacing only receivers on probation (fewer than 25 frames with an ok fix or
+// track; the fewest first). The summary counts what was refused and removed, and keeps
+// the row of an established receiver that expired (as many as --max-receivers), so a
+// run's honest receivers stay in it.
 #include <signal.h>
 #include <time.h>
 #include <unistd.h>
@@ -35,6 +35,7 @@
 #include <cstdio>
 #include <deque>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -105,6 +106,9 @@ struct Receiver {
   std::deque<Pending> pending;  // tracks and fixes newer than the newest truth
 
   std::size_t fixes = 0, fixes_ok = 0, tracks = 0, tracks_ok = 0;
+  // A frame's ok fix and ok track are one good frame for admission (a flood id's two
+  // would outweigh the first frame of a receiver whose track has not arrived yet).
+  std::int64_t last_good_source_ns = std::numeric_limits<std::int64_t>::min();
   std::int64_t first_track_arrival_ns = 0, first_fix_arrival_ns = 0;
   std::optional<std::int64_t> last_fix_arrival_ns;
   RateCounter scored_tracks, scored_fixes;  // arrivals past the warm-up
@@ -197,7 +201,7 @@ class Monitor {
     const bool ok = r.last_fix_status == "ok" || r.last_fix_status == "outliers_dropped";
     if (ok) {
       ++r.fixes_ok;
-      receivers_.good(*e);
+      good_frame(*e, s.source_time_ns);
     }
     if (std::isfinite(s.hdop)) r.last_hdop = s.hdop;
     if (r.first_fix_arrival_ns == 0) r.first_fix_arrival_ns = now_ns;
@@ -206,7 +210,9 @@ class Monitor {
     if (scored) r.scored_fixes.add(now_ns);
     r.recent_fixes.push_back(now_ns);
     trim(r.recent_fixes, now_ns);  // also without the live table, which trims it too
-    if (ok && std::isfinite(s.x_m) && std::isfinite(s.y_m))
+    // Errors of every position, ambiguous ones too (leaving them out would flatter).
+    const bool positioned = ok || r.last_fix_status == "ambiguous";
+    if (positioned && std::isfinite(s.x_m) && std::isfinite(s.y_m))
       r.add_pending({s.source_time_ns, s.x_m, s.y_m, scored, true});
   }
 
@@ -218,7 +224,7 @@ class Monitor {
     r.last_track_status = get_string(s.status);
     if (r.last_track_status == "ok") {
       ++r.tracks_ok;
-      receivers_.good(*e);
+      good_frame(*e, s.source_time_ns);
     }
     r.last_x = s.x_m;
     r.last_y = s.y_m;
@@ -413,7 +419,14 @@ class Monitor {
     vlp::svc::ReceiverLimits l;
     l.max_receivers = o.max_receivers;
     l.expiry_s = o.expiry_s;
+    l.probation_frames = 25;  // frames, each an ok fix and track (2.5 s at 10 Hz)
     return l;
+  }
+
+  void good_frame(Entry& e, std::int64_t source_ns) {
+    if (source_ns == e.state.last_good_source_ns) return;
+    e.state.last_good_source_ns = source_ns;
+    receivers_.good(e);
   }
 
   template <std::size_t N>
@@ -580,7 +593,7 @@ const vlp::tool::Registrar reg{
                      "(repeatable; default all)");
       app.add_option("--max-receivers", o->max_receivers,
                      "receivers watched at most besides the --receiver ids (a new id displaces only "
-                     "one with few fixes and tracks; bounds memory)")
+                     "one with fewer than 25 good frames; bounds memory)")
           ->check(CLI::Range(std::size_t{1}, std::size_t{100000}))
           ->capture_default_str();
       app.add_option("--expiry-s", o->expiry_s,

@@ -97,8 +97,9 @@ struct Fix {
   std::vector<std::size_t> dropped;  // outliers removed (rejected, e.g. blocked), in the order they were removed
   // The residual test failed and leaving out any one of these map LEDs (the dropped one
   // among them) passes it: this frame cannot tell which is off, a track can. The
-  // covariance then spans the fits without each (weighted by their likelihoods). Of the
-  // first drop; a later drop that is ambiguous too makes the status ambiguous as well.
+  // covariance then spans the fits without each (weighted by their likelihoods). Named
+  // when the first drop is the ambiguous one; when a later one is, the status says so
+  // and the message names the LED, but this stays empty.
   std::vector<std::size_t> suspects;
   // estimate_tilt: the slopes (tx, ty) of the receiver normal; NaN otherwise.
   Eigen::Vector2d tilt = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());

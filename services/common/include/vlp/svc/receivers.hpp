@@ -9,8 +9,9 @@
 //
 // Admission: a new id enters on probation. It is established after probation_frames good
 // frames (the service says what good is: in sequence, in order, demodulated). When the
-// table is full a new id displaces the probation entry with the fewest good frames
-// (oldest first); it never displaces an established receiver, and is refused when
+// table is full a new id displaces the probation entry with the fewest good frames (of
+// those, one never seen again after its first sample, then the longest silent, first);
+// it never displaces an established receiver, and is refused when
 // every entry is established. Ids named exactly in the allow-list are configured: always
 // admitted (they are bounded by the list) and never displaced. Entries silent for
 // expiry_s are removed. New ids are admitted at most new_per_s a second (a burst of
@@ -165,10 +166,9 @@ struct ReceiverLimits {
   std::size_t max_receivers = 64;   // entries besides the configured ones
   double expiry_s = 300.0;          // silence after which an entry is removed
   std::uint64_t probation_frames = 50;  // good frames before a receiver is established
-  // A flood's ids each send once (a fix and a track under one id are both good frames):
-  // a probation entry not seen again this long after its first sample is displaced before
-  // one that came back, the longest silent first, so that they never outweigh the first
-  // frame of a receiver that goes on. Frames of one receiver come further apart.
+  // Of probation entries with as many good frames, one not seen again this long after its
+  // first sample (a flood's ids are each sent once) is displaced before one that came
+  // back (frames of one receiver come further apart).
   double came_back_s = 0.01;
   double rate = 0.0;                // default token rate of a new entry's bucket (per s)
   double burst_s = 1.0;             // bucket capacity: this many seconds at its rate
@@ -347,13 +347,13 @@ class ReceiverTable {
     return entries_.erase(it);
   }
 
-  // Displaces a probation entry: one that never came back (came_back_s), the longest
-  // silent first; else the one with the fewest good frames, the longest silent first.
+  // Displaces the probation entry with the fewest good frames; of those, one that never
+  // came back (came_back_s), then the longest silent, first. Good frames come first: a
+  // peer that sends each fresh id twice must not outweigh a receiver's first good frame.
   bool evict_one() {
     auto victim = entries_.end();
     const auto key = [&](const Entry& e) {
-      const bool came_back = e.last_seen_s - e.first_seen_s >= limits_.came_back_s;
-      return std::tuple(came_back, came_back ? e.good : 0, e.last_seen_s);
+      return std::tuple(e.good, e.last_seen_s - e.first_seen_s >= limits_.came_back_s, e.last_seen_s);
     };
     for (auto it = entries_.begin(); it != entries_.end(); ++it) {
       const Entry& e = it->second;
