@@ -545,8 +545,8 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     }
     return r;
   };
-  const std::vector<Obs> all = obs;
   if (c.reject_outliers && !consistent(best, obs)) {
+    const std::vector<Obs> all = obs;  // before any drop
     if (obs.size() < unknowns + 2) {
       inconsistent = true;
       note = "; residual test fails (chi2 " + format_g(best.chi2) + " > " + format_g(chi2_limit[dof(obs)]) +
