@@ -124,10 +124,10 @@ TEST(MonitorChurn, FreshIdsLeaveMemoryBoundedAndHonestReceiversInTheSummary) {
   // busy, it is admitted at its third knock (truth, fix and track each knock), within
   // its first two frames. It then stays: a churn id's fix and track are one good frame,
   // no more than its first (before, they were two and displaced it: 0-8 of ~92 frames
-  // lost beyond its first two, on an idle machine too). Alone it now loses at most its
-  // first two (11 runs, 3 of them beside two busy loops); in a full ctest -j2 it lost one
-  // more once, most likely to a reader renewal under this churn (~100k fresh ids/s, a
-  // renewal every ~80 ms; issue 9's note): up to 5 % more is tolerated, and counted.
+  // lost beyond its first two, on an idle machine too). It now lost at most its first
+  // two in 8 runs (one beside two busy loops, two beside test_soak); in a full ctest -j2
+  // it lost one more once, most likely to a reader renewal under this churn (~100k fresh
+  // ids/s, a renewal every ~80 ms; issue 9's note): up to 5 % more is tolerated, and counted.
   EXPECT_EQ(per["rx-before"]["fixes"].get<std::size_t>(), before.sent());
   const std::size_t during_fixes = per["rx-during"]["fixes"].get<std::size_t>();
   std::printf("rx-during: %zu fixes of %zu frames\n", during_fixes, during.sent());
