@@ -113,6 +113,7 @@ class DemodService {
         receivers_(cfg.rx.limits(cfg.rate_limit_factor * cfg.sample_rate_hz), cfg.rx.filter(),
                    [this](const std::string& id, Table::Entry& e, const char* why) {
                      forget(id, receivers_.established(e), e.state.published, why);
+                     log_losses(id, e.state);
                    }) {
     // The configured rate must work: a map the demodulator cannot separate is a bad
     // configuration, found at start-up.
@@ -135,6 +136,11 @@ class DemodService {
 
   // Forgets receivers silent for receiver_expiry_s.
   void expire() { receivers_.expire(vlp::svc::monotonic_s()); }
+
+  // At shutdown: the sample blocks each receiver still in the table lost.
+  void log_losses() {
+    receivers_.for_each([](const std::string& id, const Table::Entry& e) { log_losses(id, e.state); });
+  }
 
   void on_block(const vlp_SampleBlock& b) {
     const std::string_view id_view = vlp::svc::get_string(b.receiver_id);
@@ -173,10 +179,12 @@ class DemodService {
                         fmt::format("{}: the map cannot be demodulated at {} Hz", id, r.rate_hz));
     if (r.have_seq && b.seq != r.next_seq) {
       const std::uint32_t ahead = b.seq - r.next_seq;  // modulo 2^32, as the counter wraps
-      if (ahead < 0x8000'0000u)
+      if (ahead < 0x8000'0000u) {
         drops.drop("seq_gap", fmt::format("{}: expected block {}, got {} ({} lost); window reset",
                                           id, r.next_seq, b.seq, ahead));
-      else  // behind: vlp-acquire restarted and counts from 0 again
+        r.blocks_lost += ahead;
+        ++r.gaps;
+      } else  // behind: vlp-acquire restarted and counts from 0 again
         drops.drop("seq_restart", fmt::format("{}: expected block {}, got {}; window reset", id,
                                               r.next_seq, b.seq));
       r.reset();
@@ -211,6 +219,9 @@ class DemodService {
     std::size_t head = 0, filled = 0, since = 0, hop = 1;
     bool have_seq = false;
     std::uint32_t next_seq = 0;
+    // Blocks missing in the sequence (the drop log names only the first gap of every
+    // 10 s): logged when the receiver is forgotten and at shutdown.
+    std::uint64_t blocks_lost = 0, gaps = 0;
     bool published = false;  // an RssFrame went out: the writer holds its instance
     void reset() {
       head = filled = 0;
@@ -268,6 +279,10 @@ class DemodService {
 
   using Table = vlp::svc::ReceiverTable<Receiver>;
 
+  static void log_losses(const std::string& id, const Receiver& r) {
+    if (r.gaps > 0) spdlog::info("receiver {}: {} sample blocks lost in {} gaps", id, r.blocks_lost, r.gaps);
+  }
+
   void forget(const std::string& id, bool established, bool published, const char* why) {
     spdlog::log(established ? spdlog::level::info : spdlog::level::debug, "receiver {}: {}, forgotten", id, why);
     if (!published) return;  // no instance of ours to end
@@ -309,6 +324,8 @@ int main(int argc, char** argv) {
     svc.on_tick([&] { demod.expire(); });
     svc.subscribe<vlp_SampleBlock>(
         [&](const vlp_SampleBlock& b, const dds_sample_info_t&) { demod.on_block(b); });
-    return svc.run();
+    const int rc = svc.run();
+    demod.log_losses();
+    return rc;
   });
 }

@@ -325,6 +325,13 @@ TEST(DemodService, GapResetsWindowOtherRateAndBadBlocks) {
   EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << demod.log();
   const std::string log = demod.log();
   EXPECT_NE(log.find("dropped (seq_gap)"), std::string::npos) << log;
+  // Each receiver's losses at shutdown: rx1's two blocks, and only those (a restart, rx5,
+  // loses none).
+  const std::string rx1_lost = "receiver rx1: 2 sample blocks lost in 1 gaps";
+  const auto at = log.find(rx1_lost);
+  ASSERT_NE(at, std::string::npos) << log;
+  EXPECT_EQ(log.find("sample blocks lost"), at + rx1_lost.find("sample")) << log;
+  EXPECT_EQ(log.find("sample blocks lost", at + rx1_lost.size()), std::string::npos) << log;
   EXPECT_NE(log.find("dropped (seq_restart)"), std::string::npos) << log;
   EXPECT_EQ(log.find("4294967"), std::string::npos) << "a restart logged as 2^32 lost blocks:\n" << log;
   EXPECT_NE(log.find("dropped (bad_block)"), std::string::npos) << log;

@@ -21,7 +21,7 @@ check() {
 }
 check '.honest_seen == 8' "every honest receiver seen" '.honest_seen'
 check '.alive' "every process alive" '.alive'
-check '.frames_lost == 0' "no frame of an honest receiver lost" '{serial_frames_lost, demod_seq_gaps, rate_limited_honest}'
+check '.frames_lost == 0' "no frame of an honest receiver lost" '{serial_frames_lost, demod_blocks_lost, rate_limited_honest}'
 check '.min_fix_rate_hz >= 9.5' "fixes at the full rate" '.min_fix_rate_hz'
 check '.latency_ms_p99 < 200' "latency p99" '.latency_ms_p99'
 check '.services_max_mb < 120' "services under 120 MB" '.memory'

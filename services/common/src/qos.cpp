@@ -48,8 +48,9 @@ Qos make(bool reliable, bool transient_local, int32_t depth, int32_t max_instanc
 // Instances: 1024 receivers per topic (noise: 1024 x 16 LEDs).
 constexpr int32_t kInstances = 1024;
 
-// 64 blocks of 512 samples at 33 kHz: one second per receiver; at most 4096 blocks
-// (64 MB of the largest blocks) held in all.
+// 64 blocks per receiver: 1 s of 512-sample blocks at 33 kHz, 0.64 s of vlp-mcu-sim's
+// 330; vlp-demod loses the oldest when it falls further behind (counted as seq_gap). At
+// most 4096 blocks (64 MB of the largest, 8192 samples) held in all.
 Qos samples_qos() { return make(false, false, 64, kInstances, 4096); }
 Qos status_qos() { return make(true, true, 1, kInstances, kInstances); }
 // 3 s of frames at 10 Hz per receiver.
