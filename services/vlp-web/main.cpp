@@ -151,7 +151,8 @@ int main(int argc, char** argv) {
     o.add("max_receivers", cfg.rx.max_receivers, "receivers shown at most besides the configured ones (bounds memory)");
     o.add("receiver_expiry_s", cfg.rx.receiver_expiry_s, "a receiver silent this long is forgotten");
     o.add("probation_frames", cfg.rx.probation_frames,
-          "good fixes and tracks before a new receiver can no longer be displaced by another new id");
+          "good frames (an ok fix or track, once per RSS window) before a new receiver can no longer be "
+          "displaced by another new id");
     o.add("new_receivers_per_s", cfg.rx.new_receivers_per_s, "new receiver ids admitted per second at most");
     svc.parse(ac, av);
     svc.validate(cfg);
@@ -179,12 +180,12 @@ int main(int argc, char** argv) {
       if (why != "not_allowed") svc.drops().drop(why, fmt::format("{}: refused", id));
     };
     svc.subscribe<vlp_Fix>([&](const vlp_Fix& s, const dds_sample_info_t&) {
-      vlp::web::FixIn f{str(s.receiver_id), s.x_m, s.y_m, s.hdop, str(s.status)};
+      vlp::web::FixIn f{str(s.receiver_id), s.x_m, s.y_m, s.hdop, str(s.status), s.source_time_ns};
       if (bad_id(f.receiver_id)) return;
       if (!hub.apply([&](auto& st) { return st.on_fix(f, vlp::svc::realtime_ns()); })) refused(f.receiver_id);
     });
     svc.subscribe<vlp_TrackState>([&](const vlp_TrackState& s, const dds_sample_info_t&) {
-      vlp::web::TrackIn t{str(s.receiver_id), s.x_m, s.y_m, s.vx_mps, s.vy_mps, {}, str(s.status)};
+      vlp::web::TrackIn t{str(s.receiver_id), s.x_m, s.y_m, s.vx_mps, s.vy_mps, {}, str(s.status), s.source_time_ns};
       if (bad_id(t.receiver_id)) return;
       std::copy(std::begin(s.covariance), std::end(s.covariance), t.covariance.begin());
       if (!hub.apply([&](auto& st) { return st.on_track(t, vlp::svc::realtime_ns()); })) refused(t.receiver_id);

@@ -5,7 +5,8 @@
 //
 // Any peer can publish under ids it invents (issue 9): the receivers are a ReceiverTable
 // (vlp/svc/receivers.hpp) as in the services, so fresh ids never displace a receiver
-// that has sent probation_frames good fixes and tracks, new ids get in at most
+// that has sent probation_frames good frames (an ok fix or track of one RSS window counts
+// once, so a peer publishing both is no faster), new ids get in at most
 // new_per_s a second (and one that keeps sending during a flood of them still does),
 // ids the allow-list names are always shown, and a receiver silent for expiry_s is
 // forgotten.
@@ -14,6 +15,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -31,7 +33,7 @@ struct WebLimits {
   std::size_t trail_points = 300;  // per receiver (30 s at 10 Hz)
   double stale_s = 1.0;            // no fix for longer: the receiver is marked stale
   double expiry_s = 300.0;         // no sample for longer: the receiver is forgotten
-  std::uint64_t probation_frames = 50;  // good fixes and tracks before fresh ids cannot displace it
+  std::uint64_t probation_frames = 50;  // good frames before fresh ids cannot displace it
   double new_per_s = 20.0;         // new ids admitted per second
 };
 
@@ -39,6 +41,7 @@ struct FixIn {
   std::string receiver_id;
   double x_m = 0, y_m = 0, hdop = 0;
   std::string status;
+  std::int64_t source_time_ns = 0;  // the RSS window's: a frame's fix and track share it
 };
 
 struct TrackIn {
@@ -46,6 +49,7 @@ struct TrackIn {
   double x_m = 0, y_m = 0, vx_mps = 0, vy_mps = 0;
   std::array<double, 16> covariance{};  // row-major 4x4 over [x, y, vx, vy]
   std::string status;
+  std::int64_t source_time_ns = 0;
 };
 
 struct NoiseIn {
@@ -124,11 +128,13 @@ class WebState {
     std::deque<TrailPoint> trail;
     std::map<std::string, Noise> noise;  // by LED id
     std::uint64_t noise_seq = 0;         // newest of noise
+    std::int64_t last_good_source_ns = std::numeric_limits<std::int64_t>::min();
   };
 
   using Table = vlp::svc::ReceiverTable<Receiver>;
 
   Table::Entry* receiver(const std::string& id, std::int64_t now_ns);
+  void good_frame(Table::Entry& e, std::int64_t source_ns);
   static vlp::svc::ReceiverLimits table_limits(const WebLimits& l);
 
   RoomMap map_;

@@ -18,8 +18,12 @@ using vlp::web::WebState;
 
 constexpr std::int64_t kS = 1'000'000'000;
 
-vlp::web::TrackIn track(const std::string& id, double x, double y) {
+// Each call is another RSS window's output unless a source time is given.
+std::int64_t next_source_ns = 0;
+
+vlp::web::TrackIn track(const std::string& id, double x, double y, std::int64_t source_ns = 0) {
   vlp::web::TrackIn t;
+  t.source_time_ns = source_ns ? source_ns : ++next_source_ns;
   t.receiver_id = id;
   t.x_m = x;
   t.y_m = y;
@@ -28,7 +32,9 @@ vlp::web::TrackIn track(const std::string& id, double x, double y) {
   return t;
 }
 
-vlp::web::FixIn fix(const std::string& id) { return {id, 1.0, 2.0, 16.5, "ok"}; }
+vlp::web::FixIn fix(const std::string& id, std::int64_t source_ns = 0) {
+  return {id, 1.0, 2.0, 16.5, "ok", source_ns ? source_ns : ++next_source_ns};
+}
 
 const json* find_rx(const json& update, const std::string& id) {
   for (const auto& r : update["receivers"])
@@ -123,6 +129,23 @@ TEST(WebState, ReceiversBeyondTheLimitAreRefused) {
   EXPECT_STREQ(st.refusal(), "empty_id");
   EXPECT_TRUE(st.on_fix(fix("a"), kS));  // known ones still update
   EXPECT_EQ(st.receiver_count(), 2u);
+}
+
+// A frame's ok fix and ok track are one good frame: a peer publishing both under a fresh
+// id gets established no faster than a receiver whose track is not ok yet.
+TEST(WebState, AFramesFixAndTrackCountAsOneGoodFrame) {
+  vlp::web::WebLimits l;
+  l.max_receivers = 1;
+  l.probation_frames = 2;
+  WebState st(vlp::paper_darkroom(), l);
+  ASSERT_TRUE(st.on_fix(fix("a", 7), kS));
+  ASSERT_TRUE(st.on_track(track("a", 1, 1, 7), kS));  // the same window: still on probation
+  EXPECT_TRUE(st.on_fix(fix("b"), 2 * kS));            // so a new id displaces it
+  EXPECT_EQ(st.receiver_count(), 1u);
+  ASSERT_TRUE(st.on_fix(fix("b", 8), 3 * kS));
+  ASSERT_TRUE(st.on_track(track("b", 1, 1, 9), 3 * kS));  // two windows: established
+  EXPECT_FALSE(st.on_fix(fix("c"), 4 * kS));
+  EXPECT_STREQ(st.refusal(), "too_many_receivers");
 }
 
 // Fresh ids (issue 9): a churn of them never displaces a receiver that is sending good
