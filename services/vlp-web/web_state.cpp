@@ -67,12 +67,6 @@ WebState::Table::Entry* WebState::receiver(const std::string& id, std::int64_t n
   return e;
 }
 
-void WebState::good_frame(Table::Entry& e, std::int64_t source_ns) {
-  if (source_ns == e.state.last_good_source_ns) return;  // the fix's frame, now its track
-  e.state.last_good_source_ns = source_ns;
-  table_.good(e);
-}
-
 std::size_t WebState::expire(std::int64_t now_ns) { return table_.expire(static_cast<double>(now_ns) * 1e-9); }
 
 bool WebState::on_fix(const FixIn& f, std::int64_t now_ns) {
@@ -82,7 +76,7 @@ bool WebState::on_fix(const FixIn& f, std::int64_t now_ns) {
   r->fix = f;
   r->last_fix_ns = now_ns;
   add_arrival(r->fix_arrivals, now_ns);
-  if (f.status == "ok" || f.status == "outliers_dropped") good_frame(*e, f.source_time_ns);
+  if (f.status == "ok" || f.status == "outliers_dropped") table_.good(*e, f.source_time_ns);
   return true;
 }
 
@@ -96,7 +90,7 @@ bool WebState::on_track(const TrackIn& t, std::int64_t now_ns) {
     r->trail.push_back({++trail_seq_, t.x_m, t.y_m});
     while (r->trail.size() > limits_.trail_points) r->trail.pop_front();
   }
-  if (t.status == "ok") good_frame(*e, t.source_time_ns);
+  if (t.status == "ok") table_.good(*e, t.source_time_ns);
   return true;
 }
 

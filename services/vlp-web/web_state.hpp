@@ -15,7 +15,6 @@
 #include <array>
 #include <cstdint>
 #include <deque>
-#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -128,13 +127,11 @@ class WebState {
     std::deque<TrailPoint> trail;
     std::map<std::string, Noise> noise;  // by LED id
     std::uint64_t noise_seq = 0;         // newest of noise
-    std::int64_t last_good_source_ns = std::numeric_limits<std::int64_t>::min();
   };
 
   using Table = vlp::svc::ReceiverTable<Receiver>;
 
   Table::Entry* receiver(const std::string& id, std::int64_t now_ns);
-  void good_frame(Table::Entry& e, std::int64_t source_ns);
   static vlp::svc::ReceiverLimits table_limits(const WebLimits& l);
 
   RoomMap map_;

@@ -145,6 +145,18 @@ TEST(ReceiverTable, ProbationEntriesWithFewestGoodFramesGoFirst) {
   EXPECT_EQ(why, ReceiverTable<State>::Refusal::full);
 }
 
+// Outputs of one frame (a fix and a track of the same RSS window) are one good frame.
+TEST(ReceiverTable, OutputsOfOneFrameCountOnce) {
+  ReceiverTable<State> t(limits(2, 10.0, 2), IdFilter{});
+  auto* a = t.admit("a", 0.0);
+  EXPECT_FALSE(t.good(*a, 100));
+  EXPECT_FALSE(t.good(*a, 100));  // the track of the fix's window
+  EXPECT_EQ(a->good, 1u);
+  EXPECT_FALSE(t.established(*a));
+  EXPECT_TRUE(t.good(*a, 200));  // the next window establishes it
+  EXPECT_TRUE(t.established(*a));
+}
+
 // A flood's ids are each sent once, with one good frame: a receiver that joined after
 // them with as many good frames so far is not the one displaced (before its second frame
 // came, vlp monitor under churn displaced rx-during twice this way). A peer that sends

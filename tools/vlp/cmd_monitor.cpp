@@ -106,9 +106,6 @@ struct Receiver {
   std::deque<Pending> pending;  // tracks and fixes newer than the newest truth
 
   std::size_t fixes = 0, fixes_ok = 0, tracks = 0, tracks_ok = 0;
-  // A frame's ok fix and ok track are one good frame for admission (a flood id's two
-  // would outweigh the first frame of a receiver whose track has not arrived yet).
-  std::int64_t last_good_source_ns = std::numeric_limits<std::int64_t>::min();
   std::int64_t first_track_arrival_ns = 0, first_fix_arrival_ns = 0;
   std::optional<std::int64_t> last_fix_arrival_ns;
   RateCounter scored_tracks, scored_fixes;  // arrivals past the warm-up
@@ -201,7 +198,7 @@ class Monitor {
     const bool ok = r.last_fix_status == "ok" || r.last_fix_status == "outliers_dropped";
     if (ok) {
       ++r.fixes_ok;
-      good_frame(*e, s.source_time_ns);
+      receivers_.good(*e, s.source_time_ns);  // a frame's fix and track: one good frame
     }
     if (std::isfinite(s.hdop)) r.last_hdop = s.hdop;
     if (r.first_fix_arrival_ns == 0) r.first_fix_arrival_ns = now_ns;
@@ -224,7 +221,7 @@ class Monitor {
     r.last_track_status = get_string(s.status);
     if (r.last_track_status == "ok") {
       ++r.tracks_ok;
-      good_frame(*e, s.source_time_ns);
+      receivers_.good(*e, s.source_time_ns);  // a frame's fix and track: one good frame
     }
     r.last_x = s.x_m;
     r.last_y = s.y_m;
@@ -421,12 +418,6 @@ class Monitor {
     l.expiry_s = o.expiry_s;
     l.probation_frames = 25;  // frames, each an ok fix and track (2.5 s at 10 Hz)
     return l;
-  }
-
-  void good_frame(Entry& e, std::int64_t source_ns) {
-    if (source_ns == e.state.last_good_source_ns) return;
-    e.state.last_good_source_ns = source_ns;
-    receivers_.good(e);
   }
 
   template <std::size_t N>

@@ -243,6 +243,7 @@ class ReceiverTable {
     double first_seen_s = 0.0;
     double last_seen_s = 0.0;
     std::uint64_t good = 0;
+    std::int64_t last_good_frame = std::numeric_limits<std::int64_t>::min();  // good(e, frame)
     bool configured = false;
     bool established(std::uint64_t probation) const { return configured || good >= probation; }
   };
@@ -304,6 +305,14 @@ class ReceiverTable {
   bool good(Entry& e) {
     if (e.good < std::numeric_limits<std::uint64_t>::max()) ++e.good;
     return !e.configured && e.good == limits_.probation_frames;
+  }
+  // The same for an output of a frame (its RSS window's source time, say): another output
+  // of the frame counted last does not count again, so a peer publishing a fix and a track
+  // of each window is established no faster than one publishing either.
+  bool good(Entry& e, std::int64_t frame) {
+    if (frame == e.last_good_frame) return false;
+    e.last_good_frame = frame;
+    return good(e);
   }
   bool established(const Entry& e) const { return e.established(limits_.probation_frames); }
 
