@@ -35,7 +35,6 @@
 #include <cstdio>
 #include <deque>
 #include <iostream>
-#include <limits>
 #include <map>
 #include <optional>
 #include <string>
