@@ -10,6 +10,8 @@
 #   VLP_MAP        room map TOML (default deploy/maps/paper-darkroom.toml)
 #   VLP_RATE_HZ    RSS frames per second per receiver (default 10)
 #   VLP_ALLAN_ARGS extra vlp-allan arguments, split at spaces (default none)
+#   VLP_TRUTH_RATE_HZ  truth topic rate of each vlp-mcu-sim (default 20); 0: the simulators
+#                  are no DDS participants at all, as real receiver MCUs are not
 #   VLP_STOP_TIMEOUT_S  SIGTERM grace before SIGKILL in vlp_stack_stop (default 5)
 #   VLP_SECURITY_DIR    DDS Security: a tools/make-pki output directory; each process then
 #                  runs with its identity's NAME/security.xml appended to CYCLONEDDS_URI
@@ -85,7 +87,7 @@ vlp_stack_start() {
     rm -f "$link"
     IFS=' ' read -r -a args <<<"$(vlp_stack_rx_args "$i")"
     vlp_stack_spawn "vlp-mcu-sim-rx$i" "$VLP_BIN/vlp-mcu-sim" "${d[@]}" --map "$VLP_MAP" \
-      --id "rx$i" --link "$link" --seed "$i" "${args[@]}"
+      --id "rx$i" --link "$link" --seed "$i" --truth-rate-hz "${VLP_TRUTH_RATE_HZ:-20}" "${args[@]}"
     vlp_stack_spawn "vlp-acquire-rx$i" "$VLP_BIN/vlp-acquire" "${d[@]}" --device "$link" --receiver-id "rx$i"
   done
   vlp_stack_log "started ${#VLP_STACK_PIDS[@]} processes (domain $VLP_DOMAIN, $n receivers, logs in $VLP_STACK_DIR/logs)"
