@@ -124,11 +124,10 @@ class AllanService {
   }
 
   void on_frame(const vlp_RssFrame& f) {
-    const std::string_view id_view = vlp::svc::get_string(f.receiver_id);
     auto& drops = svc_.drops();
-    if (!vlp::svc::valid_id(id_view))
-      return drops.drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id_view)));
-    const std::string id(id_view);
+    const auto checked = vlp::svc::checked_id(vlp::svc::get_string(f.receiver_id), drops);
+    if (!checked) return;
+    const std::string& id = *checked;
     if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0) || f.window_samples == 0)
       return drops.drop("bad_frame", fmt::format("{}: sample_rate_hz {}, window_samples {}", id,
                                                  f.sample_rate_hz, f.window_samples));

@@ -143,11 +143,10 @@ class DemodService {
   }
 
   void on_block(const vlp_SampleBlock& b) {
-    const std::string_view id_view = vlp::svc::get_string(b.receiver_id);
     auto& drops = svc_.drops();
-    if (!vlp::svc::valid_id(id_view))
-      return drops.drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id_view)));
-    const std::string id(id_view);
+    const auto checked = vlp::svc::checked_id(vlp::svc::get_string(b.receiver_id), drops);
+    if (!checked) return;
+    const std::string& id = *checked;
     if (!(std::isfinite(b.sample_rate_hz) && b.sample_rate_hz >= cfg_.rate_hz &&
           b.sample_rate_hz <= cfg_.max_sample_rate_hz))
       return drops.drop("bad_block", fmt::format("{}: sample_rate_hz {} (max_sample_rate_hz {})", id,

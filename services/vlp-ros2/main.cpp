@@ -203,10 +203,7 @@ class Ros2Bridge {
   // not wanted or refused (counted).
   Entry* receiver(const std::string& id) {
     auto& drops = svc_.drops();
-    if (!vlp::svc::valid_id(id)) {
-      drops.drop("bad_id", "receiver id '" + vlp::svc::printable(id) + "' outside the id set");
-      return nullptr;
-    }
+    if (!vlp::svc::checked_id(id, drops)) return nullptr;
     if (!table_.filter().allows(id)) return nullptr;
     if (Entry* e = table_.find(id)) {
       e->last_seen_s = vlp::svc::monotonic_s();

@@ -120,10 +120,9 @@ class TrackService {
   void expire() { receivers_.expire(vlp::svc::monotonic_s()); }
 
   void on_noise(const vlp_NoiseEstimate& e) {
-    const std::string_view id_view = vlp::svc::get_string(e.receiver_id);
-    if (!vlp::svc::valid_id(id_view))
-      return svc_.drops().drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id_view)));
-    const std::string id(id_view);
+    const auto checked = vlp::svc::checked_id(vlp::svc::get_string(e.receiver_id), svc_.drops());
+    if (!checked) return;
+    const std::string& id = *checked;
     if (!e.ok) return;  // vlp-allan keeps its last good estimate published
     const std::string_view led_id = vlp::svc::get_string(e.led_id);
     const auto idx = map_.find(led_id);
@@ -143,11 +142,10 @@ class TrackService {
   // The latest heading of a receiver we track; the next frame turns the tilt by its
   // change. A heading never admits a receiver: only its frames do.
   void on_heading(const vlp_Heading& h) {
-    const std::string_view id_view = vlp::svc::get_string(h.receiver_id);
     auto& drops = svc_.drops();
-    if (!vlp::svc::valid_id(id_view))
-      return drops.drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id_view)));
-    const std::string id(id_view);
+    const auto checked = vlp::svc::checked_id(vlp::svc::get_string(h.receiver_id), drops);
+    if (!checked) return;
+    const std::string& id = *checked;
     if (cfg_.tilt != "estimate")
       return drops.drop("heading_unused",
                         fmt::format("{}: a heading, but the tilt is not estimated (--tilt estimate)", id));
@@ -169,11 +167,10 @@ class TrackService {
   }
 
   void on_frame(const vlp_RssFrame& f) {
-    const std::string_view id_view = vlp::svc::get_string(f.receiver_id);
     auto& drops = svc_.drops();
-    if (!vlp::svc::valid_id(id_view))
-      return drops.drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id_view)));
-    const std::string id(id_view);
+    const auto checked = vlp::svc::checked_id(vlp::svc::get_string(f.receiver_id), drops);
+    if (!checked) return;
+    const std::string& id = *checked;
     const std::int64_t t_ns = f.window_end_time_ns;
     if (!vlp::svc::within_clock_window(t_ns, vlp::svc::realtime_ns(), cfg_.rx.time_window_s))
       return drops.drop("bad_clock", fmt::format("{}: window_end_time_ns {} more than {} s from the host clock",

@@ -169,11 +169,7 @@ int main(int argc, char** argv) {
 
     // Ids outside the documented set never reach the page (docs/topics.md), as at every
     // other service's door.
-    const auto bad_id = [&](const std::string& id) {
-      if (vlp::svc::valid_id(id)) return false;
-      svc.drops().drop("bad_id", fmt::format("receiver_id '{}'", vlp::svc::printable(id)));
-      return true;
-    };
+    const auto bad_id = [&](const std::string& id) { return !vlp::svc::checked_id(id, svc.drops()); };
     // Refusals counted by reason; an id the allow-list does not name is not ours.
     const auto refused = [&](const std::string& id) {
       const std::string why = hub.apply([](auto& st) { return std::string(st.refusal()); });

@@ -40,6 +40,16 @@ TEST(ReceiverIds, PrintableEscapesEverythingOutsideAscii) {
     EXPECT_TRUE(c >= 0x20 && c < 0x7f) << static_cast<int>(c);
 }
 
+TEST(ReceiverIds, CheckedIdCountsWhatItRefuses) {
+  DropCounter drops;
+  EXPECT_EQ(checked_id("rx1", drops), std::optional<std::string>("rx1"));
+  EXPECT_EQ(drops.total(), 0u);
+  EXPECT_FALSE(checked_id("rx\x1b[31m", drops));
+  EXPECT_FALSE(checked_id("", drops));
+  EXPECT_EQ(drops.count("bad_id"), 2u);
+  EXPECT_EQ(drops.total(), 2u);
+}
+
 TEST(IdFilter, ExactIdsAndPatterns) {
   const IdFilter none;
   EXPECT_TRUE(none.allows("anything"));

@@ -38,6 +38,7 @@
 #include <limits>
 #include <list>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <tuple>
@@ -79,6 +80,14 @@ inline std::string printable(std::string_view s, std::size_t max_len = 80) {
   }
   if (s.size() > max_len) out += "...";
   return out;
+}
+
+// A receiver id at a service's door: the id, or nothing once the drop is counted as
+// bad_id (tests look for that reason and the quoted, printable id).
+inline std::optional<std::string> checked_id(std::string_view id, DropCounter& drops) {
+  if (valid_id(id)) return std::string(id);
+  drops.drop("bad_id", "receiver_id '" + printable(id) + "'");
+  return std::nullopt;
 }
 
 // The `receivers` setting: exact ids and shell-style patterns (fnmatch: *, ?, [...]).
