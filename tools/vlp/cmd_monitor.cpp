@@ -138,7 +138,9 @@ struct Receiver {
 
   void add_pending(const Pending& p) {
     pending.push_back(p);
-    if (pending.size() > 2000) pending.pop_front();  // no truth for this receiver
+    // Truth comes within milliseconds of the outputs it scores: outputs 5 s older than the
+    // newest are never scored (no truth for this receiver, as for a real one) and go.
+    while (pending.size() > 2000 || pending.front().source_ns < p.source_ns - 5'000'000'000) pending.pop_front();
     score_pending();
   }
 
