@@ -251,6 +251,8 @@ void bound_heap_growth() {
   ::mallopt(M_ARENA_MAX, 2);
 }
 
+void release_freed_heap() { ::malloc_trim(0); }
+
 int run_main(int argc, char** argv, const std::function<int(int, char**)>& body) {
   bound_heap_growth();
   try {

@@ -40,6 +40,10 @@
 
 namespace vlp::svc {
 
+// Gives the pages of freed heap memory back to the system (glibc keeps them otherwise):
+// after a reader's renewal has freed its whole cache.
+void release_freed_heap();
+
 // Settings every service has.
 struct CommonConfig {
   std::string config_file;         // --config: TOML with the service's settings
@@ -98,6 +102,7 @@ class Service {
     watches_.back().renew = [this, r]() -> dds_entity_t {
       if (!r->renewal_due()) return 0;
       r->renew();
+      release_freed_heap();
       drops_.drop("reader_renewed", std::string(TopicInfo<T>::name) + ": more than " +
                                         std::to_string(kReaderInstanceBudget) +
                                         " instances (receiver ids); reader renewed");
