@@ -55,6 +55,12 @@
            required: the kernel caps it at net.core.rmem_max (Debian: 208 KiB), so raise
            that on the server hosts (sysctl net.core.rmem_max=4194304). -->
       <SocketReceiveBufferSize max="4MB"/>
+      <!-- A host with many participants on few cores (70 on 2 cores, README "Frames lost
+           at start-up"): discovery's heartbeats to every peer flood it while they all
+           start, and vlp-demod can lose sample blocks then. Heartbeats at 250 ms instead
+           of 100 ms (min 5 ms, minsched 20 ms) cut that storm; lost reliable samples are
+           then repaired a little later:
+      <HeartbeatInterval min="100ms" minsched="250ms">250ms</HeartbeatInterval> -->
     </Internal>
   </Domain>
 </CycloneDDS>
