@@ -139,8 +139,11 @@ struct Receiver {
   void add_pending(const Pending& p) {
     pending.push_back(p);
     // Truth comes within milliseconds of the outputs it scores: outputs 5 s older than the
-    // newest are never scored (no truth for this receiver, as for a real one) and go.
-    while (pending.size() > 2000 || pending.front().source_ns < p.source_ns - 5'000'000'000) pending.pop_front();
+    // newest are never scored (no truth for this receiver, as for a real one) and go. In
+    // double: any peer can publish a time near the ends of int64.
+    while (pending.size() > 2000 ||
+           static_cast<double>(p.source_ns) - static_cast<double>(pending.front().source_ns) > 5e9)
+      pending.pop_front();
     score_pending();
   }
 
@@ -230,7 +233,7 @@ class Monitor {
     const bool scored = now_ns - r.first_track_arrival_ns >= warmup_ns();
     if (scored) {
       r.scored_tracks.add(now_ns);
-      r.last_latency_ms = static_cast<double>(now_ns - s.source_time_ns) * 1e-6;
+      r.last_latency_ms = (static_cast<double>(now_ns) - static_cast<double>(s.source_time_ns)) * 1e-6;
       r.latencies_ms.add(r.last_latency_ms);
     }
     r.recent_tracks.push_back(now_ns);
