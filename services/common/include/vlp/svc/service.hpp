@@ -40,6 +40,10 @@
 
 namespace vlp::svc {
 
+// Allocator settings for a long-running process that sees id churn (service.cpp says
+// why); run_main calls it first, `vlp monitor` too.
+void bound_heap_growth();
+
 // Gives the pages of freed heap memory back to the system (glibc keeps them otherwise):
 // after a reader's renewal has freed its whole cache.
 void release_freed_heap();
@@ -147,10 +151,6 @@ class Service {
   std::vector<Watch> watches_;
   std::vector<std::function<void()>> ticks_;
 };
-
-// Allocator settings for a long-running process that sees id churn (service.cpp says
-// why); run_main calls it first, `vlp monitor` too.
-void bound_heap_growth();
 
 // Runs body and turns every way out into an exit code: ExitRequest its code (2 for
 // command-line errors), vlp::ConfigError 2, any other exception 1 (logged, with the
