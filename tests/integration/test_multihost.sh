@@ -164,13 +164,19 @@ load_before=$(cut -d' ' -f1-3 /proc/loadavg)
 sleep 10
 vlp_stack_check || fail "a process died before the cut"
 
-# The link is surely down from t1 to t2, and at most from t0 to t3.
+# The link is surely down from t1 to t2, and at most from t0 to t3: the kernel brings
+# the carrier up after `link set up` returns (a work queue that a loaded machine runs
+# late, once 0.5 s), so t3 is when the interface reports state UP.
 t0=$(date +%s%N)
 ip -n "$ns_rx" link set eth0 down
 t1=$(date +%s%N)
 sleep $cut_s
 t2=$(date +%s%N)
 ip -n "$ns_rx" link set eth0 up
+for _ in $(seq 500); do
+  [[ $(ip -n "$ns_rx" -o link show eth0) == *"state UP"* ]] && break
+  sleep 0.01
+done
 t3=$(date +%s%N)
 cut_min_ms=$(((t2 - t1) / 1000000)) cut_max_ms=$(((t3 - t0) / 1000000))
 echo "link of the receiver host down for $cut_min_ms..$cut_max_ms ms"
