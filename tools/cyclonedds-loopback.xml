@@ -3,7 +3,7 @@
      development and CI machines: no multicast, unicast discovery to 127.0.0.1 only.
      Building-network configurations live in deploy/ and are never used by a test.
      Up to 100 participants on a host (tools/bench-pipeline and tools/soak at 32
-     receivers run 37 and 38);
+     receivers run 36 and 38);
      index 100 still keeps every port inside its domain's range of 250. -->
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain Id="any">
