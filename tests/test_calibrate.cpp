@@ -159,8 +159,11 @@ TEST(Calibrate, CarrierTiltTurnsWithTheHeading) {
   c.survey_tilt_sigma = 0.2;
   const vlp::Calibration cart = vlp::calibrate(t.nominal, rows, c);
   ASSERT_TRUE(cart.ok) << cart.message;
-  // The same rows taken as level: the tilt's error lands in the gains.
-  const vlp::Calibration level = vlp::calibrate(t.nominal, rows, {});
+  // The same rows taken as level (on no carrier, no tilt of their own): the tilt's error
+  // lands in the gains.
+  std::vector<vlp::SurveyRow> level_rows = rows;
+  for (vlp::SurveyRow& r : level_rows) r.carrier = -1;
+  const vlp::Calibration level = vlp::calibrate(t.nominal, level_rows, {});
   ASSERT_TRUE(level.ok) << level.message;
   double worst_cart = 0.0, worst_level = 0.0;
   for (std::size_t i = 0; i < 5; ++i) {
@@ -172,6 +175,11 @@ TEST(Calibrate, CarrierTiltTurnsWithTheHeading) {
   std::printf("worst gain error: carrier tilt %.4f, level %.4f\n", worst_cart, worst_level);
   EXPECT_LT(worst_cart, 0.01);
   EXPECT_GT(worst_level, 2.0 * worst_cart);
+  // A carrier's tilt is fitted whatever survey_tilt_sigma (it only sets the prior of
+  // rows on no carrier).
+  const vlp::Calibration cart0 = vlp::calibrate(t.nominal, rows, {});
+  ASSERT_EQ(cart0.carrier_tilt.count(0), 1u);
+  EXPECT_LT((cart0.carrier_tilt.at(0) - cart_tilt).norm(), 0.01);
   // Every row's tilt is the cart's, turned by the row's heading.
   ASSERT_EQ(cart.row_tilt.size(), rows.size());
   for (std::size_t r = 0; r < rows.size(); ++r) {
@@ -243,4 +251,85 @@ TEST(Calibrate, CarrierTiltIsTheMountingOnTopOfTheMeasuredTilt) {
   EXPECT_LT((m - mount).norm(), 0.005);
   for (std::size_t i = 0; i < 5; ++i)
     EXPECT_LT(std::abs(cal.leds[i].gain / t.real.leds[i].gain - 1.0), 0.01) << cal.leds[i].id;
+}
+
+// A photodiode whose angular response is cos^0.7 (phi), not cos: fitting gains alone
+// leaves that in the model error; fitting the receiver's order with them finds it
+// (within its standard error) and the model error falls to the survey's 1 % noise.
+TEST(Calibrate, ReceiverOrderFoundWithTheGains) {
+  Truth t;
+  for (auto& led : t.real.leds) led.lambertian_order = 1.0;
+  t.real.leds[1].position_m = t.nominal.leds[1].position_m;
+  t.real.receiver.lambertian_order = 0.7;
+  const std::vector<vlp::SurveyRow> rows = survey(t.real, 0.05, 5);
+  const vlp::Calibration gain_only = vlp::calibrate(t.nominal, rows, {});
+  vlp::CalibrationConfig c;
+  c.fit_receiver_order = true;
+  const vlp::Calibration cal = vlp::calibrate(t.nominal, rows, c);
+  ASSERT_TRUE(gain_only.ok && cal.ok) << gain_only.message << cal.message;
+  std::printf("receiver order %.4f +- %.4f (true 0.7)\n", cal.receiver_order, cal.receiver_order_se);
+  EXPECT_GT(cal.receiver_order_se, 0.0);
+  EXPECT_LT(std::abs(cal.receiver_order - 0.7), 4.0 * cal.receiver_order_se + 1e-3);
+  EXPECT_DOUBLE_EQ(cal.map.receiver.lambertian_order, cal.receiver_order);
+  EXPECT_TRUE(std::isnan(gain_only.receiver_order));
+  EXPECT_DOUBLE_EQ(gain_only.map.receiver.lambertian_order, 1.0);
+  for (std::size_t i = 0; i < 5; ++i) {
+    std::printf("%s: model error gain only %.4f, gain + receiver order %.4f\n", cal.leds[i].id.c_str(),
+                gain_only.leds[i].model_error, cal.leds[i].model_error);
+    EXPECT_LT(cal.leds[i].model_error, 0.013) << cal.leds[i].id;
+    EXPECT_GT(gain_only.leds[i].model_error, 1.5 * cal.leds[i].model_error) << cal.leds[i].id;
+    EXPECT_LT(std::abs(cal.leds[i].gain / t.real.leds[i].gain - 1.0), 0.02) << cal.leds[i].id;
+  }
+  // The calibrated map, written and read back, carries the order.
+  const vlp::RoomMap back = vlp::parse_map(vlp::format_map(cal.map, "test", {}), "back.toml");
+  EXPECT_DOUBLE_EQ(back.receiver.lambertian_order, cal.receiver_order);
+}
+
+// Under downward LEDs a level receiver sees phi = theta: the LEDs' orders and the
+// receiver's trade off exactly, so fitting both is refused; so is a bad range.
+TEST(CalibrationConfig, ReceiverOrderWithLedOrdersIsRefused) {
+  vlp::CalibrationConfig c;
+  c.fit_receiver_order = true;
+  EXPECT_NO_THROW(c.validate());
+  c.fit_order = true;
+  try {
+    c.validate();
+    ADD_FAILURE() << "receiver and LED orders accepted together";
+  } catch (const vlp::ConfigError& e) {
+    EXPECT_EQ(e.key(), "fit");
+  }
+  c = {};
+  c.receiver_order_range = {1.0, 0.5};
+  EXPECT_THROW(c.validate(), vlp::ConfigError);
+  c.receiver_order_range = {0.0, 2.0};
+  EXPECT_THROW(c.validate(), vlp::ConfigError);
+}
+
+// Two recordings of one room whose lamps read 6 % apart (LED3 brighter in the second):
+// blocks within the recordings see little of it, a calibration used on another recording
+// meets all of it. With the rows' recordings given, the model error is cross-validated
+// recording by recording and holds that difference.
+TEST(Calibrate, ModelErrorAcrossRecordingsHoldsTheirDifference) {
+  Truth t;
+  for (auto& led : t.real.leds) led.lambertian_order = 1.0;
+  t.real.leds[1].position_m = t.nominal.leds[1].position_m;
+  vlp::RoomMap second = t.real;
+  second.leds[2].gain *= 1.06;
+  std::vector<vlp::SurveyRow> rows = survey(t.real, 0.0, 6);
+  for (vlp::SurveyRow& r : rows) r.recording = 0;
+  for (vlp::SurveyRow r : survey(second, 0.0, 7)) {
+    r.recording = 1;
+    rows.push_back(r);
+  }
+  std::vector<vlp::SurveyRow> unlabelled = rows;
+  for (vlp::SurveyRow& r : unlabelled) r.recording = -1;
+  const vlp::Calibration by_block = vlp::calibrate(t.nominal, unlabelled, {});
+  const vlp::Calibration by_recording = vlp::calibrate(t.nominal, rows, {});
+  ASSERT_TRUE(by_block.ok && by_recording.ok);
+  std::printf("LED3 model error: contiguous blocks %.4f, by recording %.4f\n", by_block.leds[2].model_error,
+              by_recording.leds[2].model_error);
+  // Predicted from the other recording, each is 6 % off (plus the 1 % noise).
+  EXPECT_NEAR(by_recording.leds[2].model_error, std::hypot(0.06, 0.01), 0.01);
+  EXPECT_LT(by_block.leds[2].model_error, 0.8 * by_recording.leds[2].model_error);
+  for (const std::size_t i : {0u, 1u, 3u, 4u}) EXPECT_LT(by_recording.leds[i].model_error, 0.013);
 }

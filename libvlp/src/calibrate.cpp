@@ -6,6 +6,9 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <string>
+#include <tuple>
+#include <utility>
 
 #include "vlp/config_error.hpp"
 #include "vlp/lambertian.hpp"
@@ -16,7 +19,13 @@ void CalibrationConfig::validate() const {
   const auto fail = [](const char* key, const char* message) {
     throw ConfigError("CalibrationConfig", 0, key, message);
   };
-  if (!fit_gain && !fit_order && !fit_position && !fit_axis) fail("fit", "fits nothing");
+  if (!fit_gain && !fit_order && !fit_position && !fit_axis) fail("fit", "fits no constant of the LEDs");
+  // Under downward LEDs a level receiver sees each at phi = theta: cos^m(theta) cos^k(phi)
+  // depends on m + k alone, so the two orders trade off exactly.
+  if (fit_receiver_order && fit_order) fail("fit", "receiver and order trade off exactly (m + k): fit one of them");
+  if (!(receiver_order_range.x() > 0.0 && receiver_order_range.y() > receiver_order_range.x()) ||
+      !std::isfinite(receiver_order_range.y()))
+    fail("receiver_order_range", "must be finite with 0 < min < max");
   if (folds < 2) fail("folds", "must be >= 2");
   if (!(robust_k > 1.0) || !std::isfinite(robust_k)) fail("robust_k", "must be finite and > 1");
   if (max_iterations < 1) fail("max_iterations", "must be >= 1");
@@ -277,7 +286,8 @@ Eigen::Vector2d fit_tilt(const std::vector<Led>& leds, const std::vector<double>
 }
 
 // The normals of the rows `use` given the LEDs: one tilt per carrier (its rows'
-// headings turning it), a tilt of its own for a row on none.
+// headings turning it), a tilt of its own for a row on none (none when sigma_t is 0:
+// its normal stays as given).
 void fit_normals(const std::vector<Led>& leds, const std::vector<double>& scale, double M,
                  const std::vector<SurveyRow>& survey, const std::vector<std::size_t>& use, double sigma_t,
                  double carrier_sigma_t, double robust_k, std::vector<Eigen::Vector3d>& normals,
@@ -286,7 +296,7 @@ void fit_normals(const std::vector<Led>& leds, const std::vector<double>& scale,
   for (const std::size_t r : use) {
     if (survey[r].carrier >= 0 && std::isfinite(survey[r].heading_rad)) {
       groups[survey[r].carrier].push_back(r);
-    } else {
+    } else if (sigma_t > 0.0) {
       const Eigen::Vector2d t = fit_tilt(leds, scale, M, survey, {r}, {0.0}, sigma_t, robust_k);
       normals[r] = slope_normal(t.x(), t.y());
     }
@@ -303,14 +313,22 @@ void fit_normals(const std::vector<Led>& leds, const std::vector<double>& scale,
   }
 }
 
+// Whether any of the rows `use` has a tilt to fit: each row's (survey_tilt_sigma > 0) or
+// its carrier's.
+bool fits_tilt(const CalibrationConfig& c, const std::vector<SurveyRow>& survey, const std::vector<std::size_t>& use) {
+  return c.survey_tilt_sigma > 0.0 || std::any_of(use.begin(), use.end(), [&](std::size_t r) {
+           return survey[r].carrier >= 0 && std::isfinite(survey[r].heading_rad);
+         });
+}
+
 // The LEDs from the rows `use`, alternating with each row's (or carrier's) tilt when
-// sigma_t > 0 (block coordinate descent on the joint robust cost: each half-step lowers
-// it); the carriers' tilts in carrier_tilt when given.
+// there is one to fit (block coordinate descent on the joint robust cost: each half-step
+// lowers it); the carriers' tilts in carrier_tilt when given.
 LedPass calibrate_rows(const RoomMap& map, const Layout& L, const std::vector<SurveyRow>& survey,
                        const std::vector<std::size_t>& use, std::vector<Eigen::Vector3d>& normals,
                        const CalibrationConfig& c, std::map<int, Eigen::Vector2d>* carrier_tilt = nullptr) {
   LedPass pass = fit_leds(map, L, survey, use, normals, nullptr, c);
-  if (!(c.survey_tilt_sigma > 0.0)) return pass;
+  if (!fits_tilt(c, survey, use)) return pass;
   const double M = map.receiver.lambertian_order;
   for (int outer = 0; outer < c.tilt_passes; ++outer) {
     std::vector<double> scale(map.leds.size(), 0.0);
@@ -323,34 +341,130 @@ LedPass calibrate_rows(const RoomMap& map, const Layout& L, const std::vector<Su
   return pass;
 }
 
+// The LEDs' joint robust cost at the receiver order of map_k, with every LED's constants
+// (and the rows' tilts) refitted at that order: Tukey's rho of each reading's log residual
+// over a scale per LED held fixed (scale, from one fit), so that the costs at different
+// orders compare. Infinite when an LED that has a scale cannot be fitted.
+double profile_cost(const RoomMap& map_k, const Layout& L, const std::vector<SurveyRow>& survey,
+                    const std::vector<std::size_t>& use, std::vector<Eigen::Vector3d> normals,
+                    const std::vector<double>& scale, const CalibrationConfig& c) {
+  const LedPass pass = calibrate_rows(map_k, L, survey, use, normals, c);
+  const double M = map_k.receiver.lambertian_order;
+  const double rho_max = c.robust_k * c.robust_k / 6.0;
+  double cost = 0.0;
+  for (std::size_t i = 0; i < map_k.leds.size(); ++i) {
+    if (!(scale[i] > 0.0)) continue;
+    if (!pass.fits[i].ok) return std::numeric_limits<double>::infinity();
+    for (const Reading& o : readings(survey, use, normals, i)) {
+      const double h = rss(pass.leds[i], M, o.r, o.n);
+      const double u = h > 0.0 ? (o.log_rss - std::log(h)) / (c.robust_k * scale[i]) : 1.0;
+      const double v = 1.0 - std::min(1.0, u * u);
+      cost += rho_max * (1.0 - v * v * v);
+    }
+  }
+  return cost;
+}
+
+// The receiver order minimising profile_cost over c.receiver_order_range: a grid of
+// 0.2 steps, then golden-section search between the best one's neighbours. The standard
+// error from the cost's curvature there (rho is u^2 / 2 for a reading that fits, so the
+// cost is half a chi-square in the order). NaN order: no order gives finite costs.
+std::pair<double, double> fit_receiver_order(const RoomMap& map, const Layout& L, const std::vector<SurveyRow>& survey,
+                                             const std::vector<std::size_t>& use,
+                                             const std::vector<Eigen::Vector3d>& normals,
+                                             const CalibrationConfig& c) {
+  std::vector<Eigen::Vector3d> nominal_normals = normals;
+  const LedPass nominal = calibrate_rows(map, L, survey, use, nominal_normals, c);
+  std::vector<double> scale(map.leds.size(), 0.0);
+  for (std::size_t i = 0; i < map.leds.size(); ++i)
+    if (nominal.fits[i].ok) scale[i] = nominal.fits[i].sigma;
+  const auto cost = [&](double k) {
+    RoomMap m = map;
+    m.receiver.lambertian_order = k;
+    return profile_cost(m, L, survey, use, normals, scale, c);
+  };
+  const double lo = c.receiver_order_range.x(), hi = c.receiver_order_range.y();
+  const int steps = std::max(1, static_cast<int>(std::ceil((hi - lo) / 0.2)));
+  double best_k = std::nan(""), best = std::numeric_limits<double>::infinity();
+  for (int j = 0; j <= steps; ++j) {
+    const double k = lo + (hi - lo) * j / steps, v = cost(k);
+    if (v < best) best = v, best_k = k;
+  }
+  if (!std::isfinite(best)) return {std::nan(""), std::nan("")};
+  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+  double a = std::max(lo, best_k - (hi - lo) / steps), b = std::min(hi, best_k + (hi - lo) / steps);
+  double x1 = b - g * (b - a), x2 = a + g * (b - a), f1 = cost(x1), f2 = cost(x2);
+  while (b - a > 1e-3) {
+    if (f1 < f2) {
+      b = x2, x2 = x1, f2 = f1, x1 = b - g * (b - a), f1 = cost(x1);
+    } else {
+      a = x1, x1 = x2, f1 = f2, x2 = a + g * (b - a), f2 = cost(x2);
+    }
+  }
+  const double k = f1 < f2 ? x1 : x2, fk = std::min(f1, f2);
+  if (fk > best) return {best_k, std::nan("")};
+  const double h = 0.02;
+  const double d2 = (cost(k + h) - 2.0 * fk + cost(k - h)) / (h * h);
+  return {k, d2 > 0.0 && std::isfinite(d2) ? 1.0 / std::sqrt(d2) : std::nan("")};
+}
+
 }  // namespace
 
-Calibration calibrate(const RoomMap& map, const std::vector<SurveyRow>& survey, const CalibrationConfig& config) {
+Calibration calibrate(const RoomMap& nominal, const std::vector<SurveyRow>& survey, const CalibrationConfig& config) {
   config.validate();
-  Calibration cal;
-  cal.map = map;
   const Layout L(config);
-  const double M = map.receiver.lambertian_order;
-  const auto n_leds = static_cast<Eigen::Index>(map.leds.size());
+  const auto n_leds = static_cast<Eigen::Index>(nominal.leds.size());
   std::vector<std::size_t> all_rows;
   std::vector<Eigen::Vector3d> normals;
   for (std::size_t r = 0; r < survey.size(); ++r) {
     const SurveyRow& row = survey[r];
     normals.push_back(row.normal.allFinite() && row.normal.norm() > 0.0 ? row.normal.normalized()
-                                                                        : map.receiver.normal);
+                                                                        : nominal.receiver.normal);
     if (row.rss.size() == n_leds && row.position_m.allFinite()) all_rows.push_back(r);
   }
+  // The receiver's order first: the LEDs' constants below are fitted at it.
+  RoomMap map = nominal;
+  std::string order_note;
+  double order = std::nan(""), order_se = std::nan("");
+  if (config.fit_receiver_order) {
+    std::tie(order, order_se) = fit_receiver_order(nominal, L, survey, all_rows, normals, config);
+    const Eigen::Vector2d& range = config.receiver_order_range;
+    if (!std::isfinite(order))
+      order_note = "; the receiver order could not be fitted (no order in range fits every LED): the map's is kept";
+    else if (!std::isfinite(order_se))
+      order_note = "; the survey does not determine the receiver order: the map's is kept";
+    else if (std::min(order - range.x(), range.y() - order) < 1e-2)
+      order_note = "; the receiver order is at the end of the range tried";
+    if (std::isfinite(order) && std::isfinite(order_se)) map.receiver.lambertian_order = order;
+  }
+  Calibration cal;
+  cal.map = map;
+  cal.receiver_order = order;
+  cal.receiver_order_se = order_se;
+  const double M = map.receiver.lambertian_order;
   std::vector<Eigen::Vector3d> fitted_normals = normals;
   const LedPass pass = calibrate_rows(map, L, survey, all_rows, fitted_normals, config, &cal.carrier_tilt);
 
-  // Cross-validated model error: contiguous blocks of rows, each predicted by a
-  // calibration on the others (its rows' tilt fitted to them as the tracker would).
-  const std::size_t folds = std::min<std::size_t>(static_cast<std::size_t>(config.folds), all_rows.size() / 2);
+  // Cross-validated model error: contiguous blocks of rows, or one block per recording
+  // when the rows come from two or more, each predicted by a calibration on the others
+  // (its rows' tilt fitted to them as the tracker would; the receiver order stays the one
+  // fitted on all rows).
+  std::vector<int> recordings;
+  for (const std::size_t r : all_rows) {
+    const int id = survey[r].recording;
+    if (id >= 0 && std::find(recordings.begin(), recordings.end(), id) == recordings.end()) recordings.push_back(id);
+  }
+  const bool by_recording = recordings.size() >= 2;
+  const std::size_t blocks = std::min<std::size_t>(static_cast<std::size_t>(config.folds), all_rows.size() / 2);
+  const std::size_t folds = by_recording ? recordings.size() : blocks;
   std::vector<double> cv2(map.leds.size(), 0.0), cv_n(map.leds.size(), 0.0);
   for (std::size_t f = 0; f < folds && folds >= 2; ++f) {
     const std::size_t lo = f * all_rows.size() / folds, hi = (f + 1) * all_rows.size() / folds;
     std::vector<std::size_t> train, test;
-    for (std::size_t k = 0; k < all_rows.size(); ++k) (k >= lo && k < hi ? test : train).push_back(all_rows[k]);
+    for (std::size_t k = 0; k < all_rows.size(); ++k) {
+      const bool held_out = by_recording ? survey[all_rows[k]].recording == recordings[f] : k >= lo && k < hi;
+      (held_out ? test : train).push_back(all_rows[k]);
+    }
     std::vector<Eigen::Vector3d> fold_normals = normals;
     const LedPass part = calibrate_rows(map, L, survey, train, fold_normals, config);
     std::vector<double> scale(map.leds.size(), 0.0);
@@ -358,7 +472,7 @@ Calibration calibrate(const RoomMap& map, const std::vector<SurveyRow>& survey, 
       if (part.fits[i].ok) scale[i] = part.fits[i].sigma;
     // The held-out rows' tilt fitted to them alone, as the tracker would.
     std::vector<Eigen::Vector3d> test_normals = normals;
-    if (config.survey_tilt_sigma > 0.0)
+    if (fits_tilt(config, survey, test))
       fit_normals(part.leds, scale, M, survey, test, config.survey_tilt_sigma, config.carrier_tilt_sigma,
                   config.robust_k, test_normals);
     for (const std::size_t r : test) {
@@ -445,7 +559,8 @@ Calibration calibrate(const RoomMap& map, const std::vector<SurveyRow>& survey, 
   }
   cal.ok = fitted == seen && fitted > 0;
   cal.message = std::to_string(fitted) + " of " + std::to_string(map.leds.size()) + " LEDs fitted from " +
-                std::to_string(all_rows.size()) + " survey rows";
+                std::to_string(all_rows.size()) + " survey rows" + order_note;
+  if (config.fit_receiver_order && !(std::isfinite(order) && std::isfinite(order_se))) cal.ok = false;
   return cal;
 }
 

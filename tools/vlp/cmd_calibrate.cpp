@@ -70,9 +70,16 @@ int run_calibrate(const CalibrateOptions& o) {
     }
     notes.push_back(n.str());
   }
+  std::string receiver_note;
+  if (cfg.fit_receiver_order) {
+    std::ostringstream n;
+    n << "\nReceiver order " << cal.receiver_order << " +- " << cal.receiver_order_se
+      << " (fitted, shared by all LEDs).";
+    receiver_note = n.str();
+  }
   const std::string header = "Calibrated by `vlp calibrate --fit " + o.fit + "` from " + o.survey_path + " (" +
                              std::to_string(survey.size()) + " survey rows), starting from " + o.map_path + ".\n" +
-                             cal.message + ".";
+                             cal.message + "." + receiver_note;
   const std::string text = format_map(cal.map, header, notes);
   parse_map(text, o.out_path);  // what we write must read back
   {
@@ -96,10 +103,17 @@ int run_calibrate(const CalibrateOptions& o) {
       }
       leds.push_back(j);
     }
-    std::cout << nlohmann::json{{"ok", cal.ok}, {"message", cal.message}, {"survey_rows", survey.size()},
-                                {"out", o.out_path}, {"leds", leds}}.dump() << "\n";
+    nlohmann::json j{{"ok", cal.ok}, {"message", cal.message}, {"survey_rows", survey.size()},
+                     {"out", o.out_path}, {"leds", leds}};
+    if (cfg.fit_receiver_order) {
+      const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+      j["receiver_order"] = {{"value", num(cal.receiver_order)}, {"se", num(cal.receiver_order_se)}};
+    }
+    std::cout << j.dump() << "\n";
   } else {
     std::printf("%s -> %s: %s\n", o.survey_path.c_str(), o.out_path.c_str(), cal.message.c_str());
+    if (cfg.fit_receiver_order)
+      std::printf("receiver order %.4g +- %.2g (shared by all LEDs)\n", cal.receiver_order, cal.receiver_order_se);
     std::printf("%-8s %5s %5s %12s %9s %8s %8s  %s\n", "led", "rows", "rej", "gain", "gain_se", "resid", "model_e", "other");
     for (const LedFit& f : cal.leds) {
       if (!f.fitted) {
@@ -122,7 +136,9 @@ const Registrar reg{"calibrate", "Fit each LED's constants from a survey with gr
   auto o = std::make_shared<CalibrateOptions>();
   app.add_option("--map", o->map_path, "Room map TOML with the nominal constants")->required();
   app.add_option("--out", o->out_path, "Calibrated map to write")->required();
-  app.add_option("--fit", o->fit, "Constants to fit, comma separated: gain, order, position, axis (default gain)");
+  app.add_option("--fit", o->fit,
+                 "Constants to fit, comma separated: gain, order, position, axis, receiver (the receiver's order, "
+                 "shared by all LEDs) (default gain)");
   app.add_option("--folds", o->folds, "Cross-validation blocks for the model error (default 5)")->check(CLI::Range(2, 100));
   app.add_option("--tilt", o->tilt, "The survey receiver's orientation: map, level or ROLL,PITCH degrees");
   app.add_flag("--json", o->json, "One JSON object: per LED each constant with its standard error");

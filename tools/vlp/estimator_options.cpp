@@ -64,7 +64,8 @@ CalibrationConfig parse_fit(const std::string& fit) {
     else if (part == "order") c.fit_order = true;
     else if (part == "position") c.fit_position = true;
     else if (part == "axis") c.fit_axis = true;
-    else throw std::runtime_error("--fit: '" + part + "' is not one of gain, order, position, axis");
+    else if (part == "receiver") c.fit_receiver_order = true;
+    else throw std::runtime_error("--fit: '" + part + "' is not one of gain, order, position, axis, receiver");
   }
   return c;
 }

@@ -8,18 +8,21 @@
 // biweight so that blocked or reflected readings get no weight) on the log RSS,
 //   ln P_k - ln h(theta; r_k, n_k),
 // whose residuals are relative errors, as the model error of noise_model.hpp is.
-// theta: ln C (gain), m (order), the LED's x and y, the slopes of its optical axis.
+// theta: ln C (gain), m (order), the LED's x and y, the slopes of its optical axis; and,
+// shared by all LEDs, the receiver's own order (fit_receiver_order).
 // A survey receiver that tilts (survey_tilt_sigma) couples the LEDs through each row's
 // normal: the fit then alternates between the LEDs and the rows' tilts (one tilt per
 // carrier, turning with its heading, when the rows say which carrier they were on).
 //
 // Each fitted constant gets its standard error, s^2 (J^T W J)^-1. The model error e_i
 // written into the map is the cross-validated relative error: the survey's readings in
-// contiguous blocks (`folds`), each block predicted by a fit to the others, the RMS of
-// those predictions' log residuals (outliers excluded). The in-sample residual RMS would
+// contiguous blocks (`folds`; or one per recording, SurveyRow::recording), each block
+// predicted by a fit to the others, the RMS of those predictions' log residuals
+// (outliers excluded). The in-sample residual RMS would
 // understate it, most with many constants: a fit follows its own survey's noise.
 #include <Eigen/Core>
 #include <cstddef>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -34,14 +37,19 @@ struct SurveyRow {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();      // the receiver's normal there
   // Rows recorded on one carrier (a cart) share its carrier number (>= 0) and give its
   // heading (from any fixed origin, positive from the map's +x towards +y: a gyro's
-  // integral): with survey_tilt_sigma > 0 the receiver's tilt is then one tilt fixed to
-  // the carrier, turning with its heading, rather than a tilt per row.
+  // integral): the receiver's tilt is then one tilt fixed to the carrier, turning with
+  // its heading (fitted under carrier_tilt_sigma), rather than a tilt per row.
   int carrier = -1;
   double heading_rad = 0.0;
   // The carrier's own tilt at this row, measured (an accelerometer's), in the carrier's
   // frame (the map's x and y axes at heading 0, turned with the heading): the fitted
   // carrier tilt, the receiver's mounting on the carrier, adds to it.
   Eigen::Vector2d carrier_slopes = Eigen::Vector2d::Zero();
+  // The recording the row comes from (>= 0; -1: not said). With rows of two or more
+  // recordings the model error is cross-validated recording by recording (each predicted
+  // by a fit to the others): the error the constants make on another recording, which a
+  // map is calibrated for, and which blocks of one recording understate.
+  int recording = -1;
 };
 
 struct CalibrationConfig {
@@ -49,17 +57,23 @@ struct CalibrationConfig {
   bool fit_order = false;
   bool fit_position = false;  // the LED's x and y (its height stays)
   bool fit_axis = false;      // the tilt of its optical axis
+  // The receiver's Lambertian order (the exponent of cos(phi) at the photodiode, one for
+  // every LED): a photodiode behind a filter or lens rarely has the ideal cos response.
+  // Found by minimising the LEDs' joint robust cost over the order (a profile: each LED's
+  // constants refitted at every order tried), within receiver_order_range.
+  bool fit_receiver_order = false;
+  Eigen::Vector2d receiver_order_range{0.2, 3.0};
   int folds = 5;              // cross-validation blocks for the model error (>= 2)
   double robust_k = 4.685;    // Tukey biweight cut-off, in robust standard deviations
   int max_iterations = 100;
   std::size_t min_rows = 5;   // fewer readings of an LED than this, plus its unknowns: not fitted
   // A survey receiver that tilts (a cart on an uneven floor, a hand): each row's normal
-  // slopes (or each carrier's, SurveyRow::carrier) estimated with the LEDs under a
-  // zero-mean prior of this sigma, alternating with the LED fits tilt_passes times.
-  // 0: the rows' normals are taken as given.
+  // slopes estimated with the LEDs under a zero-mean prior of this sigma, alternating
+  // with the LED fits tilt_passes times. 0: the normals of rows on no carrier are taken
+  // as given.
   double survey_tilt_sigma = 0.0;
-  // The prior sigma of a carrier's tilt (the receiver's mounting on it: many rows
-  // determine it, so the prior is weak).
+  // The prior sigma of a carrier's tilt (SurveyRow::carrier; the receiver's mounting on
+  // it: many rows determine it, so the prior is weak), fitted whatever survey_tilt_sigma.
   double carrier_tilt_sigma = 0.2;
   int tilt_passes = 8;
   void validate() const;      // throws ConfigError(file "CalibrationConfig", key)
@@ -85,6 +99,10 @@ struct Calibration {
   std::vector<LedFit> leds;    // per map LED
   std::vector<Eigen::Vector2d> row_tilt;  // per usable survey row: the normal's slopes used
   std::map<int, Eigen::Vector2d> carrier_tilt;  // per carrier: the fitted tilt in its frame
+  // fit_receiver_order: the fitted order (also in map.receiver) and its standard error,
+  // from the curvature of the profile cost; NaN when not fitted.
+  double receiver_order = std::numeric_limits<double>::quiet_NaN();
+  double receiver_order_se = std::numeric_limits<double>::quiet_NaN();
   bool ok = false;             // every LED seen in the survey was fitted
   std::string message;
 };
