@@ -115,7 +115,8 @@ TEST(EkfConfig, RejectsEachBadField) {
                           {"initial_velocity_sigma_mps", &vlp::EkfConfig::initial_velocity_sigma_mps},
                           {"default_variance", &vlp::EkfConfig::default_variance},
                           {"max_dt_s", &vlp::EkfConfig::max_dt_s},
-                          {"gate_probability", &vlp::EkfConfig::gate_probability}};
+                          {"gate_probability", &vlp::EkfConfig::gate_probability},
+                          {"tilt_ok_probability", &vlp::EkfConfig::tilt_ok_probability}};
   for (const auto& f : fields) {
     for (double v : bad_values) {
       vlp::EkfConfig c;
@@ -567,4 +568,44 @@ TEST(Ekf, ObservedTiltIsAppliedAtTheNextUpdateOnly) {
   fresh.observe_tilt({0.1, 0.1}, -1.0);
   fresh.update(0.0, unseen);
   EXPECT_NEAR(fresh.tilt().x(), 0.02, 1e-15);
+}
+
+// A tilt estimate far outside its stationary prior means the tilt states bent the model
+// to fit (on the blocked field run an undetected blocked LED pulled the tilt to 0.45,
+// 24 degrees, and the position 0.7 m off, reported ok). Such an update is degraded; the
+// same update with a plausible tilt is ok.
+TEST(Ekf, TiltBeyondItsPriorIsNotOk) {
+  vlp::EkfConfig c;
+  c.estimate_tilt = true;
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  const Eigen::Vector2d p{2.0, 2.5};
+  for (const double slope : {0.1, 0.45}) {
+    vlp::Ekf ekf(map, c);
+    ekf.initialize(fix_at(p, 0.05), 0.0);
+    const Eigen::Vector3d n = vlp::slope_normal(slope, 0.0);
+    Eigen::VectorXd z(5);
+    for (std::size_t i = 0; i < 5; ++i)
+      z[static_cast<Eigen::Index>(i)] =
+          vlp::rss(map.leds[i], map.receiver.lambertian_order, {p.x(), p.y(), map.receiver.height_m}, n);
+    vlp::TrackStep st;
+    for (int k = 0; k < 3; ++k) {
+      ekf.observe_tilt({slope, 0.0}, 1e-3);
+      st = ekf.update(0.1 * k, z, true_sigma());
+    }
+    ASSERT_EQ(st.leds_used, 5) << st.message;
+    EXPECT_NEAR(ekf.tilt().x(), slope, 0.01);
+    EXPECT_LT(ekf.position_sigma_m(), c.max_ok_sigma_m);
+    if (slope < 0.3) {
+      EXPECT_EQ(st.status, vlp::TrackStatus::ok) << st.message;
+    } else {
+      EXPECT_EQ(st.status, vlp::TrackStatus::degraded);
+      EXPECT_NE(st.message.find("tilt"), std::string::npos) << st.message;
+    }
+  }
+  // The reason, on its own: 3.72 tilt_sigma (chi-square, 2 dof, 1e-3) is the bound.
+  EXPECT_EQ(vlp::not_ok_reason(c, 5, 0.05, {0.37, 0.0}), "");
+  EXPECT_NE(vlp::not_ok_reason(c, 5, 0.05, {0.3, 0.25}), "");
+  EXPECT_EQ(vlp::not_ok_reason(c, 5, 0.05, Eigen::Vector2d::Constant(kNaN)), "");  // not estimated
+  EXPECT_NE(vlp::not_ok_reason(c, 2, 0.05, {0.0, 0.0}).find("2 LEDs"), std::string::npos);
+  EXPECT_NE(vlp::not_ok_reason(c, 5, 0.2, {0.0, 0.0}).find("max_ok_sigma_m"), std::string::npos);
 }

@@ -527,3 +527,38 @@ TEST(Tracker, TrackTellsWhichSuspectIsDimmed) {
   ASSERT_GE(ambiguous, 40);
   EXPECT_GT(track_right, fix_right);  // before the track was asked, the two were the same
 }
+
+// The tracker's IMM judges its combined estimate the same way as one EKF: a tilt far
+// beyond its prior is not ok (Ekf.TiltBeyondItsPriorIsNotOk), a plausible one is.
+TEST(Tracker, TiltBeyondItsPriorIsNotOk) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  vlp::TrackerConfig cfg;
+  // The fixes estimate the tilt too, under a prior wide enough for 0.45 (else they drop
+  // LEDs the tilt dims).
+  cfg.ekf.estimate_tilt = cfg.alsq.estimate_tilt = true;
+  cfg.alsq.tilt_prior_sigma = 0.5;
+  const Eigen::Vector2d p{2.0, 2.5};
+  for (const double slope : {0.1, 0.45}) {
+    vlp::Tracker tracker(map, cfg);
+    for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+    const Eigen::Vector3d n = vlp::slope_normal(slope, 0.0);
+    Eigen::VectorXd rss(5);
+    for (std::size_t i = 0; i < 5; ++i)
+      rss[static_cast<Eigen::Index>(i)] =
+          vlp::rss(map.leds[i], map.receiver.lambertian_order, {p.x(), p.y(), map.receiver.height_m}, n);
+    vlp::TrackerOutput out;
+    for (int k = 0; k < 5; ++k) {
+      tracker.observe_tilt({slope, 0.0}, 1e-3);
+      out = tracker.step(0.1 * k, rss);
+    }
+    ASSERT_TRUE(out.have_track);
+    EXPECT_NEAR(out.tilt.x(), slope, 0.02);
+    EXPECT_LT(out.position_sigma_m, cfg.ekf.max_ok_sigma_m);
+    if (slope < 0.3) {
+      EXPECT_EQ(out.step.status, vlp::TrackStatus::ok) << out.step.message;
+    } else {
+      EXPECT_EQ(out.step.status, vlp::TrackStatus::degraded) << out.step.message;
+      EXPECT_NE(out.step.message.find("tilt"), std::string::npos) << out.step.message;
+    }
+  }
+}

@@ -53,6 +53,8 @@ void EkfConfig::validate() const {
   require_positive(tilt_sigma, "tilt_sigma");
   require_positive(tilt_tau_s, "tilt_tau_s");
   require_positive(max_ok_sigma_m, "max_ok_sigma_m");
+  if (!(tilt_ok_probability > 0.0 && tilt_ok_probability < 1.0))
+    throw ConfigError("EkfConfig", 0, "tilt_ok_probability", "must be in (0, 1)");
   if (!(gate_probability > 0.0 && gate_probability < 1.0))
     throw ConfigError("EkfConfig", 0, "gate_probability", "must be in (0, 1)");
   if (!(maneuver_probability >= 0.0 && maneuver_probability < 1.0))
@@ -523,15 +525,23 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
   P_ = 0.5 * (Pn + Pn.transpose());
 
   step.leds_used = static_cast<int>(k);
-  const double sd = position_sigma_m();
-  if (k < 3 || !(sd <= config_.max_ok_sigma_m)) {
-    step.status = TrackStatus::degraded;
-    step.message = k < 3 ? "updated from " + std::to_string(k) + " LED" + (k == 1 ? "" : "s")
-                         : "position sigma " + std::to_string(sd) + " m above max_ok_sigma_m";
-  } else {
-    step.status = TrackStatus::ok;
-  }
+  std::string why = not_ok_reason(config_, step.leds_used, position_sigma_m(),
+                                 config_.estimate_tilt ? tilt() : Eigen::Vector2d::Constant(std::nan("")));
+  step.status = why.empty() ? TrackStatus::ok : TrackStatus::degraded;
+  if (!why.empty()) step.message = std::move(why);
   return step;
+}
+
+std::string not_ok_reason(const EkfConfig& config, int leds_used, double position_sigma_m,
+                          const Eigen::Vector2d& tilt) {
+  if (leds_used < 3) return "updated from " + std::to_string(leds_used) + " LED" + (leds_used == 1 ? "" : "s");
+  if (!(position_sigma_m <= config.max_ok_sigma_m))
+    return "position sigma " + std::to_string(position_sigma_m) + " m above max_ok_sigma_m";
+  const double bound = chi_square_quantile(config.tilt_ok_probability, 2);
+  if (tilt.allFinite() && tilt.squaredNorm() / (config.tilt_sigma * config.tilt_sigma) > bound)
+    return "tilt slope " + std::to_string(tilt.norm()) + " beyond its prior (tilt_sigma " +
+           std::to_string(config.tilt_sigma) + ", tilt_ok_probability): the model is bent to fit";
+  return "";
 }
 
 }  // namespace vlp

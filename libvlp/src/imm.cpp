@@ -154,16 +154,12 @@ TrackStep Imm::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
   const auto best = static_cast<std::size_t>(std::max_element(mu_.begin(), mu_.end()) - mu_.begin());
   TrackStep step = steps_of[best];
   if (step.status == TrackStatus::ok || step.status == TrackStatus::degraded) {
-    const double sd = position_sigma_m();
-    if (step.leds_used >= 3 && sd <= first.config().max_ok_sigma_m) {
-      if (step.status == TrackStatus::degraded) step.message.clear();
-      step.status = TrackStatus::ok;
-    } else {
-      step.status = TrackStatus::degraded;
-      step.message = step.leds_used < 3 ? "updated from " + std::to_string(step.leds_used) + " LED" +
-                                              (step.leds_used == 1 ? "" : "s")
-                                        : "position sigma " + std::to_string(sd) + " m above max_ok_sigma_m";
-    }
+    const EkfConfig& ec = first.config();
+    std::string why = not_ok_reason(ec, step.leds_used, position_sigma_m(),
+                                    ec.estimate_tilt ? tilt() : Eigen::Vector2d::Constant(std::nan("")));
+    if (step.status == TrackStatus::degraded) step.message.clear();  // the model's own reason, maybe no longer true
+    step.status = why.empty() ? TrackStatus::ok : TrackStatus::degraded;
+    if (!why.empty()) step.message = std::move(why);
   }
   return step;
 }

@@ -42,8 +42,18 @@ struct EkfConfig {
   // An update is `ok` only when the position's largest standard deviation is at most
   // this and at least 3 LEDs were used; otherwise it is `degraded`.
   double max_ok_sigma_m = 0.15;
+  // Nor when the estimated tilt lies outside the region of its stationary distribution
+  // (N(0, tilt_sigma^2) per slope) that holds it with probability 1 - this: the tilt
+  // states then bend the model to fit readings that are off (a blocked LED the gate let
+  // through), and the position with them.
+  double tilt_ok_probability = 1e-3;
   void validate() const;                  // throws ConfigError(file "EkfConfig", key)
 };
+
+// Why an update from leds_used LEDs with this position sigma and tilt (NaN: not
+// estimated) is not ok; empty when it is (EkfConfig::max_ok_sigma_m, tilt_ok_probability).
+std::string not_ok_reason(const EkfConfig& config, int leds_used, double position_sigma_m,
+                          const Eigen::Vector2d& tilt);
 
 // Process noise for a receiver carried at walking pace round sharp corners (the
 // triangle's 90 and 135 degree turns at 1 m/s need about 2 m/s^2).
