@@ -142,6 +142,9 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
     std::vector<SurveyRow> survey;
     for (std::size_t j = 0; j < runs.size(); ++j) {
       if (j == k) continue;
+      if (!config.calibrate_on.empty() &&
+          std::find(config.calibrate_on.begin(), config.calibrate_on.end(), runs[j].name) == config.calibrate_on.end())
+        continue;
       res.calibrated_on += (res.calibrated_on.empty() ? "" : ", ") + runs[j].name;
       const std::vector<double> turns_j =
           config.use_gyro ? unbiased_turns(runs[j], static_row_count(runs[j], config)) : std::vector<double>{};
@@ -151,6 +154,7 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
         SurveyRow s;
         s.position_m << runs[j].truth_m[r], nominal.receiver.height_m;
         s.rss = runs[j].rss[r];
+        s.recording = static_cast<int>(j);
         s.normal = nominal.receiver.normal;
         if (accel_j) {
           heading += turns_j[r];

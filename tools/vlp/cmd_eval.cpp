@@ -203,10 +203,16 @@ const Registrar reg{"eval", "Reproduce the paper's studies and check against the
   field->add_option("dir", f->dir, "Folder of VLP_*.txt and ground_truth_*.txt runs (its README.md gives the layout)")
       ->required();
   field->add_option("--map", f->map_path, "Room map (default: DIR/room.toml, else the built-in OB_GINS_VLP 1203 room)");
-  field->add_option("--fit", f->fit, "Constants calibrated on the other runs: gain, order, position, axis (default gain, as vlp calibrate)");
+  field->add_option("--fit", f->fit,
+                    "Constants calibrated on the other runs: gain, order, position, axis, receiver "
+                    "(default gain,receiver)");
+  field->add_option("--calibrate-on", f->calibrate_on,
+                    "Calibrate every run on these runs only (VLP file names, comma separated; default: each on "
+                    "all others)");
   field->add_option("--tilt", f->tilt, "The tracker's receiver tilt: estimate (default), level or ROLL,PITCH");
   field->add_option("--survey-tilt", f->survey_tilt_sigma,
-                    "Prior sigma (slope) of each calibration row's receiver tilt, estimated with the LEDs; 0: level");
+                    "Prior sigma (slope) of each calibration row's receiver tilt, estimated with the LEDs; 0: level "
+                    "(default)");
   field->add_option("--tilt-sigma", f->tilt_sigma, "Tracker: stationary sigma (slope) of the receiver tilt");
   field->add_option("--tilt-tau", f->tilt_tau_s, "Tracker: correlation time of the receiver tilt, s");
   field->add_flag("--gyro,!--no-gyro", f->gyro,

@@ -277,6 +277,22 @@ nlohmann::json mount_deg(const FieldRunResult& r) {
   return {std::atan(m->second.x()) * 180.0 / std::numbers::pi, std::atan(m->second.y()) * 180.0 / std::numbers::pi};
 }
 
+// The receiver order calibrated on the other runs (--fit receiver), with its standard error.
+nlohmann::json receiver_order(const FieldRunResult& r) {
+  const Calibration& c = r.calibration;
+  if (!std::isfinite(c.receiver_order)) return nullptr;
+  return {{"value", c.receiver_order}, {"se", std::isfinite(c.receiver_order_se) ? nlohmann::json(c.receiver_order_se)
+                                                                                   : nlohmann::json(nullptr)}};
+}
+
+std::string receiver_note(const FieldRunResult& r) {
+  const Calibration& c = r.calibration;
+  if (!std::isfinite(c.receiver_order)) return "";
+  char buf[96];
+  std::snprintf(buf, sizeof buf, " (receiver order %.2f +- %.2f)", c.receiver_order, c.receiver_order_se);
+  return buf;
+}
+
 nlohmann::json to_json(const FieldErrors& e) {
   return {{"rows", e.rows}, {"without_position", e.rows - e.positioned}, {"mean_m", e.mean_m}, {"rms_m", e.rms_m},
           {"p90_m", e.p90_m}, {"max_m", e.max_m}, {"outside_room", e.outside_room}, {"ok_far", e.ok_far},
@@ -378,6 +394,12 @@ int run_field(const FieldOptions& o) {
   cfg.accel_tilt_sigma = o.accel_tilt_sigma;
   cfg.tracker.ekf.accel_noise_mps2 = o.accel_noise_mps2;
   const std::vector<FieldRun> runs = read_runs(dir, map);
+  std::stringstream names(o.calibrate_on);
+  for (std::string name; std::getline(names, name, ',');) {
+    if (std::none_of(runs.begin(), runs.end(), [&](const FieldRun& r) { return r.name == name; }))
+      throw std::runtime_error("--calibrate-on: no run '" + name + "' in " + o.dir);
+    cfg.calibrate_on.push_back(name);
+  }
   const FieldStudy st = run_field_study(map, runs, cfg);
   if (!o.rows_path.empty()) write_rows(o.rows_path, map, runs, st);
 
@@ -386,7 +408,8 @@ int run_field(const FieldOptions& o) {
     for (const auto& r : st.runs)
       jr.push_back({{"run", r.name}, {"description", r.description}, {"calibrated_on", r.calibrated_on},
                     {"static_rows", r.static_rows}, {"gyro", r.gyro}, {"accel", r.accel},
-                    {"mount_tilt_deg", mount_deg(r)}, {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
+                    {"mount_tilt_deg", mount_deg(r)}, {"receiver_order", receiver_order(r)},
+                    {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
                     {"allan", to_json(r.allan)}, {"model_error", to_json(r.model)}, {"track", to_json(r.track)},
                     {"blockage", {{"flagged", r.blockage.flagged}, {"detected", r.blockage.detected},
                                   {"unflagged", r.blockage.unflagged}, {"false_alarms", r.blockage.false_alarms}}}});
@@ -398,14 +421,18 @@ int run_field(const FieldOptions& o) {
               << "\n";
     return 0;
   }
-  std::printf("field runs in %s; map %s; constants fitted (--fit %s) on the other runs; tilt %s\n",
-              o.dir.c_str(), map_source.c_str(), o.fit.c_str(), o.tilt.c_str());
+  std::printf("field runs in %s; map %s; constants fitted (--fit %s, --survey-tilt %g) on %s; tilt %s\n",
+              o.dir.c_str(), map_source.c_str(), o.fit.c_str(), o.survey_tilt_sigma,
+              o.calibrate_on.empty() ? "the other runs" : o.calibrate_on.c_str(), o.tilt.c_str());
   std::printf("horizontal error, m; no_pos: rows without a position; ok>0.5: reported ok, > 0.5 m from the truth;\n"
               "in_95%%ell: truth inside the 95%% error ellipse of the reported covariance\n");
   for (const auto& r : st.runs) {
     const std::string title = r.name + (r.description.empty() ? "" : " (" + r.description + ")") + ": " +
-                              std::to_string(r.equal.rows) + " rows, calibrated on " + r.calibrated_on +
-                              "; Allan sigma from the first " + std::to_string(r.static_rows) + " static rows" +
+                              std::to_string(r.equal.rows) + " rows, " +
+                              (r.calibrated_on.empty() ? "nominal constants (no other run to calibrate on)"
+                                                       : "calibrated on " + r.calibrated_on) +
+                              receiver_note(r) + "; Allan sigma from the first " + std::to_string(r.static_rows) +
+                              " static rows" +
                               (r.accel  ? "; tilt from its accelerometer and gyro"
                                : r.gyro ? "; tilt turned with its gyro"
                                         : "");

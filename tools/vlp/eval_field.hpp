@@ -6,8 +6,10 @@
 namespace vlp::tool {
 
 struct FieldOptions {
-  std::string dir, map_path, fit = "gain", tilt = "estimate";
-  double survey_tilt_sigma = 0.05;  // per-row tilt of the calibration runs (0: level)
+  // gain,receiver and level calibration rows: measured best on the shared runs (README).
+  std::string dir, map_path, fit = "gain,receiver", tilt = "estimate";
+  double survey_tilt_sigma = 0.0;  // per-row tilt of the calibration runs (0: level)
+  std::string calibrate_on;  // comma-separated run names (empty: each run on all others)
   double tilt_sigma = 0.1, tilt_tau_s = 5.0, accel_noise_mps2 = 2.0;
   bool gyro = true;  // turn the tracker's tilt with the runs' gyro (*_imu.txt) where they have one
   bool accel = false;  // the tilt from the runs' accelerometer, gyro and start heading where they have them

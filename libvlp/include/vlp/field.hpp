@@ -57,6 +57,10 @@ struct FieldConfig {
   // default: on the shared runs it wins on two and loses on the clean one (README).
   bool use_accel = false;
   double accel_tilt_sigma = 0.02;
+  // Calibrate every run only on these runs (FieldRun::name; a run listed is calibrated
+  // on the others listed, and on the nominal map when it is the only one). Empty: each
+  // run on all the others.
+  std::vector<std::string> calibrate_on;
 };
 
 struct FieldErrors {
