@@ -288,6 +288,7 @@ nlohmann::json receiver_order(const FieldRunResult& r) {
 std::string receiver_note(const FieldRunResult& r) {
   const Calibration& c = r.calibration;
   if (!std::isfinite(c.receiver_order)) return "";
+  if (!std::isfinite(c.receiver_order_se)) return " (receiver order not determined: the map's kept)";
   char buf[96];
   std::snprintf(buf, sizeof buf, " (receiver order %.2f +- %.2f)", c.receiver_order, c.receiver_order_se);
   return buf;
