@@ -74,6 +74,11 @@ paste <(cut -f1,5-9 "$data/VLP_2022123_171728.txt") <(cut -f2-4 "$data/ground_tr
 check "unphysical fits refused and named" \
   "jq -e '[.leds[] | select(.fitted | not) | select(.message | test(\"not positive|outside the room\"))] | length >= 1' $work/wild.json >/dev/null"
 check "the map with the refused LEDs left nominal loads" "\"$vlp\" solve --map $work/wild.toml $work/171728.tsv >/dev/null 2>&1"
+# Two survey files are two recordings (the model error cross-validated file by file).
+"$vlp" calibrate --map "$data/room.toml" --out "$work/two.toml" --fit gain,receiver --json \
+  "$work/171728.tsv" "$data/field-185802.tsv" >"$work/two.json" 2>/dev/null
+check "two survey files: the rows of both, both named in the map" \
+  "jq -e '.ok and .survey_rows == 122' $work/two.json >/dev/null && grep -q '171728.tsv, .*field-185802.tsv' $work/two.toml"
 
 # vlp eval field: every row of every run positioned by the tracker, none outside the room.
 "$vlp" eval field "$data" --json --rows "$work/rows.csv" >"$work/field.json" 2>/dev/null

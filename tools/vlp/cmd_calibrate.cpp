@@ -1,6 +1,7 @@
 // vlp calibrate: each LED's constants fitted from a survey (calibrate.hpp), written as a
 // calibrated map whose model_error the noise model of every other subcommand and
-// vlp-track uses.
+// vlp-track uses. Several survey files are several recordings: the model error is then
+// cross-validated file by file, the error the map makes on a recording it was not fitted on.
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -9,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "command.hpp"
 #include "estimator_options.hpp"
@@ -19,7 +22,8 @@ namespace vlp::tool {
 namespace {
 
 struct CalibrateOptions {
-  std::string map_path, out_path, survey_path, fit = "gain", tilt = "map";
+  std::string map_path, out_path, fit = "gain", tilt = "map";
+  std::vector<std::string> survey_paths;
   int folds = 5;
   bool json = false;
 };
@@ -37,18 +41,26 @@ int run_calibrate(const CalibrateOptions& o) {
   if (tilt.apply_tilt(map)) throw std::runtime_error("--tilt estimate is not for a survey: give the receiver's known tilt");
   CalibrationConfig cfg = parse_fit(o.fit);
   cfg.folds = o.folds;
-  const RssTable table = read_rss_csv(o.survey_path, map);
-  for (const auto& w : table.warnings) std::cerr << "vlp calibrate: warning: " << w << "\n";
-  const auto tx = table.extra_index("true_x_m"), ty = table.extra_index("true_y_m"), tz = table.extra_index("true_z_m");
-  if (!tx || !ty) throw std::runtime_error(o.survey_path + ": a survey needs true_x_m and true_y_m columns");
   std::vector<SurveyRow> survey;
-  for (const auto& row : table.rows) {
-    SurveyRow s;
-    s.position_m = {row.extra[*tx], row.extra[*ty], tz && std::isfinite(row.extra[*tz]) ? row.extra[*tz] : map.receiver.height_m};
-    if (!s.position_m.allFinite()) continue;  // a row without its truth is no survey point
-    s.rss = Eigen::Map<const Eigen::VectorXd>(row.rss.data(), static_cast<Eigen::Index>(row.rss.size()));
-    s.normal = map.receiver.normal;
-    survey.push_back(std::move(s));
+  std::string surveys;  // the files, for the map's header
+  for (std::size_t f = 0; f < o.survey_paths.size(); ++f) {
+    const std::string& path = o.survey_paths[f];
+    surveys += (surveys.empty() ? "" : ", ") + path;
+    const RssTable table = read_rss_csv(path, map);
+    for (const auto& w : table.warnings) std::cerr << "vlp calibrate: warning: " << w << "\n";
+    const auto tx = table.extra_index("true_x_m"), ty = table.extra_index("true_y_m");
+    const auto tz = table.extra_index("true_z_m");
+    if (!tx || !ty) throw std::runtime_error(path + ": a survey needs true_x_m and true_y_m columns");
+    for (const auto& row : table.rows) {
+      SurveyRow s;
+      s.position_m = {row.extra[*tx], row.extra[*ty],
+                      tz && std::isfinite(row.extra[*tz]) ? row.extra[*tz] : map.receiver.height_m};
+      if (!s.position_m.allFinite()) continue;  // a row without its truth is no survey point
+      s.rss = Eigen::Map<const Eigen::VectorXd>(row.rss.data(), static_cast<Eigen::Index>(row.rss.size()));
+      s.normal = map.receiver.normal;
+      s.recording = static_cast<int>(f);
+      survey.push_back(std::move(s));
+    }
   }
   const Calibration cal = calibrate(map, survey, cfg);
 
@@ -77,7 +89,7 @@ int run_calibrate(const CalibrateOptions& o) {
       << " (fitted, shared by all LEDs).";
     receiver_note = n.str();
   }
-  const std::string header = "Calibrated by `vlp calibrate --fit " + o.fit + "` from " + o.survey_path + " (" +
+  const std::string header = "Calibrated by `vlp calibrate --fit " + o.fit + "` from " + surveys + " (" +
                              std::to_string(survey.size()) + " survey rows), starting from " + o.map_path + ".\n" +
                              cal.message + "." + receiver_note;
   const std::string text = format_map(cal.map, header, notes);
@@ -111,7 +123,7 @@ int run_calibrate(const CalibrateOptions& o) {
     }
     std::cout << j.dump() << "\n";
   } else {
-    std::printf("%s -> %s: %s\n", o.survey_path.c_str(), o.out_path.c_str(), cal.message.c_str());
+    std::printf("%s -> %s: %s\n", surveys.c_str(), o.out_path.c_str(), cal.message.c_str());
     if (cfg.fit_receiver_order)
       std::printf("receiver order %.4g +- %.2g (shared by all LEDs)\n", cal.receiver_order, cal.receiver_order_se);
     std::printf("%-8s %5s %5s %12s %9s %8s %8s  %s\n", "led", "rows", "rej", "gain", "gain_se", "resid", "model_e", "other");
@@ -142,8 +154,9 @@ const Registrar reg{"calibrate", "Fit each LED's constants from a survey with gr
   app.add_option("--folds", o->folds, "Cross-validation blocks for the model error (default 5)")->check(CLI::Range(2, 100));
   app.add_option("--tilt", o->tilt, "The survey receiver's orientation: map, level or ROLL,PITCH degrees");
   app.add_flag("--json", o->json, "One JSON object: per LED each constant with its standard error");
-  app.add_option("survey_csv", o->survey_path,
-                 "Survey: an RSS CSV whose rows carry true_x_m, true_y_m (and optionally true_z_m)")
+  app.add_option("survey_csv", o->survey_paths,
+                 "Survey: RSS CSVs whose rows carry true_x_m, true_y_m (and optionally true_z_m); several files "
+                 "are several recordings, the model error then cross-validated file by file")
       ->required();
   return [o] { return run_calibrate(*o); };
 }};
