@@ -283,6 +283,12 @@ TEST(Calibrate, ReceiverOrderFoundWithTheGains) {
   // The calibrated map, written and read back, carries the order.
   const vlp::RoomMap back = vlp::parse_map(vlp::format_map(cal.map, "test", {}), "back.toml");
   EXPECT_DOUBLE_EQ(back.receiver.lambertian_order, cal.receiver_order);
+  // Three rows determine no LED, so no order either: said, the map's kept, not ok.
+  const vlp::Calibration few = vlp::calibrate(t.nominal, {rows.begin(), rows.begin() + 3}, c);
+  EXPECT_FALSE(few.ok);
+  EXPECT_TRUE(std::isnan(few.receiver_order) && std::isnan(few.receiver_order_se));
+  EXPECT_DOUBLE_EQ(few.map.receiver.lambertian_order, 1.0);
+  EXPECT_NE(few.message.find("receiver order"), std::string::npos) << few.message;
 }
 
 // Under downward LEDs a level receiver sees phi = theta: the LEDs' orders and the

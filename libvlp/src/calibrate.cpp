@@ -436,6 +436,7 @@ Calibration calibrate(const RoomMap& nominal, const std::vector<SurveyRow>& surv
     else if (std::min(order - range.x(), range.y() - order) < 1e-2)
       order_note = "; the receiver order is at the end of the range tried";
     if (std::isfinite(order) && std::isfinite(order_se)) map.receiver.lambertian_order = order;
+    else order = order_se = std::nan("");
   }
   Calibration cal;
   cal.map = map;
@@ -560,7 +561,7 @@ Calibration calibrate(const RoomMap& nominal, const std::vector<SurveyRow>& surv
   cal.ok = fitted == seen && fitted > 0;
   cal.message = std::to_string(fitted) + " of " + std::to_string(map.leds.size()) + " LEDs fitted from " +
                 std::to_string(all_rows.size()) + " survey rows" + order_note;
-  if (config.fit_receiver_order && !(std::isfinite(order) && std::isfinite(order_se))) cal.ok = false;
+  if (config.fit_receiver_order && !std::isfinite(order)) cal.ok = false;
   return cal;
 }
 

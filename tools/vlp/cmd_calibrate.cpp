@@ -83,7 +83,7 @@ int run_calibrate(const CalibrateOptions& o) {
     notes.push_back(n.str());
   }
   std::string receiver_note;
-  if (cfg.fit_receiver_order) {
+  if (cfg.fit_receiver_order && std::isfinite(cal.receiver_order)) {
     std::ostringstream n;
     n << "\nReceiver order " << cal.receiver_order << " +- " << cal.receiver_order_se
       << " (fitted, shared by all LEDs).";
@@ -124,7 +124,7 @@ int run_calibrate(const CalibrateOptions& o) {
     std::cout << j.dump() << "\n";
   } else {
     std::printf("%s -> %s: %s\n", surveys.c_str(), o.out_path.c_str(), cal.message.c_str());
-    if (cfg.fit_receiver_order)
+    if (cfg.fit_receiver_order && std::isfinite(cal.receiver_order))
       std::printf("receiver order %.4g +- %.2g (shared by all LEDs)\n", cal.receiver_order, cal.receiver_order_se);
     std::printf("%-8s %5s %5s %12s %9s %8s %8s  %s\n", "led", "rows", "rej", "gain", "gain_se", "resid", "model_e", "other");
     for (const LedFit& f : cal.leds) {

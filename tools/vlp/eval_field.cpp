@@ -281,14 +281,12 @@ nlohmann::json mount_deg(const FieldRunResult& r) {
 nlohmann::json receiver_order(const FieldRunResult& r) {
   const Calibration& c = r.calibration;
   if (!std::isfinite(c.receiver_order)) return nullptr;
-  return {{"value", c.receiver_order}, {"se", std::isfinite(c.receiver_order_se) ? nlohmann::json(c.receiver_order_se)
-                                                                                   : nlohmann::json(nullptr)}};
+  return {{"value", c.receiver_order}, {"se", c.receiver_order_se}};
 }
 
 std::string receiver_note(const FieldRunResult& r) {
   const Calibration& c = r.calibration;
   if (!std::isfinite(c.receiver_order)) return "";
-  if (!std::isfinite(c.receiver_order_se)) return " (receiver order not determined: the map's kept)";
   char buf[96];
   std::snprintf(buf, sizeof buf, " (receiver order %.2f +- %.2f)", c.receiver_order, c.receiver_order_se);
   return buf;

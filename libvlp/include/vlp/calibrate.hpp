@@ -100,7 +100,8 @@ struct Calibration {
   std::vector<Eigen::Vector2d> row_tilt;  // per usable survey row: the normal's slopes used
   std::map<int, Eigen::Vector2d> carrier_tilt;  // per carrier: the fitted tilt in its frame
   // fit_receiver_order: the fitted order (also in map.receiver) and its standard error,
-  // from the curvature of the profile cost; NaN when not fitted.
+  // from the curvature of the profile cost; NaN when not fitted or not determined by the
+  // survey (the message says which; the map keeps its order).
   double receiver_order = std::numeric_limits<double>::quiet_NaN();
   double receiver_order_se = std::numeric_limits<double>::quiet_NaN();
   bool ok = false;             // every LED seen in the survey was fitted
