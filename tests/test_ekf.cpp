@@ -116,7 +116,9 @@ TEST(EkfConfig, RejectsEachBadField) {
                           {"default_variance", &vlp::EkfConfig::default_variance},
                           {"max_dt_s", &vlp::EkfConfig::max_dt_s},
                           {"gate_probability", &vlp::EkfConfig::gate_probability},
-                          {"tilt_ok_probability", &vlp::EkfConfig::tilt_ok_probability}};
+                          {"tilt_ok_probability", &vlp::EkfConfig::tilt_ok_probability},
+                          {"gain_sigma", &vlp::EkfConfig::gain_sigma},
+                          {"gain_tau_s", &vlp::EkfConfig::gain_tau_s}};
   for (const auto& f : fields) {
     for (double v : bad_values) {
       vlp::EkfConfig c;
@@ -608,4 +610,50 @@ TEST(Ekf, TiltBeyondItsPriorIsNotOk) {
   EXPECT_EQ(vlp::not_ok_reason(c, 5, 0.05, Eigen::Vector2d::Constant(kNaN)), "");  // not estimated
   EXPECT_NE(vlp::not_ok_reason(c, 2, 0.05, {0.0, 0.0}).find("2 LEDs"), std::string::npos);
   EXPECT_NE(vlp::not_ok_reason(c, 5, 0.2, {0.0, 0.0}).find("max_ok_sigma_m"), std::string::npos);
+}
+
+// All lamps read 15 % low (the receiver's amplifier drifted, the lamps dimmed together):
+// with the common gain a state, the EKF finds it and keeps the position about as well as
+// with the lamps as mapped; with the map's constants taken as exact, the position is
+// pulled off.
+TEST(Ekf, CommonGainIsEstimatedAndKeepsThePosition) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  const Eigen::Vector2d p{1.0, 1.5};
+  const auto run = [&](double factor, bool estimate_gain, double& error, double& gain) {
+    std::mt19937_64 rng(11);
+    vlp::EkfConfig c;
+    c.estimate_gain = estimate_gain;
+    vlp::Ekf ekf(map, c);
+    ekf.initialize(fix_at(p, 0.05), 0.0);
+    error = 0.0;
+    for (int k = 1; k <= 200; ++k) {
+      const vlp::TrackStep st = ekf.update(0.1 * k, factor * noisy_rss(map, p, true_sigma(), rng), true_sigma());
+      ASSERT_GT(st.leds_used, 0) << st.message;
+      if (k > 100) error += (Eigen::Vector2d(ekf.x_m(), ekf.y_m()) - p).norm() / 100.0;
+    }
+    gain = std::exp(ekf.log_gain());
+  };
+  double with = 0.0, without = 0.0, mapped = 0.0, mapped_fixed = 0.0;
+  double g_with = 0.0, g_without = 0.0, g_mapped = 0.0, g_fixed = 0.0;
+  run(0.85, true, with, g_with);
+  run(0.85, false, without, g_without);
+  run(1.0, true, mapped, g_mapped);
+  run(1.0, false, mapped_fixed, g_fixed);
+  std::printf("mean error, lamps 15 %% dim: gain a state %.4f m (gain %.4f), fixed %.4f m; lamps as mapped: "
+              "gain a state %.4f m (gain %.4f), fixed %.4f m\n",
+              with, g_with, without, mapped, g_mapped, mapped_fixed);
+  EXPECT_NEAR(g_with, 0.85, 0.02);
+  EXPECT_NEAR(g_mapped, 1.0, 0.02);
+  EXPECT_EQ(g_without, 1.0);
+  // With the state the dimming costs nothing: the error is the state's own price.
+  EXPECT_LT(std::abs(with - mapped), 0.2 * mapped);
+  EXPECT_GT(without, 5.0 * with);
+  // The state is the last one, after the tilt's when both are estimated.
+  vlp::EkfConfig c;
+  c.estimate_gain = true;
+  EXPECT_EQ(vlp::Ekf(map, c).dimension(), 5);
+  EXPECT_EQ(vlp::Ekf(map, c).gain_index(), 4);
+  c.estimate_tilt = true;
+  EXPECT_EQ(vlp::Ekf(map, c).dimension(), 7);
+  EXPECT_EQ(vlp::Ekf(map, c).gain_index(), 6);
 }

@@ -562,3 +562,41 @@ TEST(Tracker, TiltBeyondItsPriorIsNotOk) {
     }
   }
 }
+
+// The lamps all dim and brighten together by 10 % over a minute (a supply, the
+// receiver's amplifier) while a receiver walks: with the common gain a state the track
+// follows the gain and beats the track that takes the map's constants as exact. The
+// state has a price where the lamps read as mapped (printed; when written, 0.022 against
+// 0.012 m), which is why it is a choice (vlp track --gain, vlp-track gain).
+TEST(Tracker, CommonGainDriftIsTracked) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  const auto run = [&](bool drift, bool estimate_gain, double& gain_error) {
+    vlp::TrackerConfig cfg;
+    cfg.ekf.estimate_gain = estimate_gain;
+    vlp::Tracker tracker(map, cfg);
+    for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+    std::mt19937_64 rng(21);
+    double error = 0.0;
+    int n = 0;
+    gain_error = 0.0;
+    for (int k = 0; k * 0.5 <= 180.0; ++k) {
+      const double t = 0.5 * k;
+      const double g = drift ? 1.0 + 0.1 * std::sin(2.0 * std::numbers::pi * t / 60.0) : 1.0;
+      const Eigen::Vector2d p = smooth_walk(t);
+      const vlp::TrackerOutput out = tracker.step(t, g * noisy_rss(map, p, rng));
+      if (t < 20.0 || !out.have_track) continue;
+      error += (out.position_m - p).norm();
+      if (estimate_gain) gain_error = std::max(gain_error, std::abs(out.gain / g - 1.0));
+      ++n;
+    }
+    return error / n;
+  };
+  double ge = 0.0, unused = 0.0;
+  const double drift_state = run(true, true, ge), drift_fixed = run(true, false, unused);
+  const double still_state = run(false, true, unused), still_fixed = run(false, false, unused);
+  std::printf("mean error, lamps drifting 10 %%: gain a state %.4f m (worst gain error %.3f), fixed %.4f m; "
+              "lamps as mapped: gain a state %.4f m, fixed %.4f m\n",
+              drift_state, ge, drift_fixed, still_state, still_fixed);
+  EXPECT_LT(ge, 0.05);  // within half the drift's amplitude, all the way
+  EXPECT_LT(drift_state, drift_fixed);
+}

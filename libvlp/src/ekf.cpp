@@ -52,6 +52,8 @@ void EkfConfig::validate() const {
   require_positive(max_dt_s, "max_dt_s");
   require_positive(tilt_sigma, "tilt_sigma");
   require_positive(tilt_tau_s, "tilt_tau_s");
+  require_positive(gain_sigma, "gain_sigma");
+  require_positive(gain_tau_s, "gain_tau_s");
   require_positive(max_ok_sigma_m, "max_ok_sigma_m");
   if (!(tilt_ok_probability > 0.0 && tilt_ok_probability < 1.0))
     throw ConfigError("EkfConfig", 0, "tilt_ok_probability", "must be in (0, 1)");
@@ -84,7 +86,7 @@ Ekf::Ekf(RoomMap map, EkfConfig config) : map_(std::move(map)), config_(config) 
   if (config_.maneuver_probability > 0.0)
     for (std::size_t k = 1; k <= map_.leds.size(); ++k)
       maneuver_chi2_[k] = chi_square_quantile(config_.maneuver_probability, static_cast<int>(k));
-  const Eigen::Index n = config_.estimate_tilt ? 6 : 4;
+  const Eigen::Index n = (config_.estimate_tilt ? 6 : 4) + (config_.estimate_gain ? 1 : 0);
   s_ = State::Zero(n);
   P_ = Covariance::Identity(n, n);
 }
@@ -132,6 +134,7 @@ void Ekf::initialize(const Fix& fix, double t_s) {
       pending_tilt_.reset();
     }
   }
+  if (config_.estimate_gain) P_(gain_index(), gain_index()) = config_.gain_sigma * config_.gain_sigma;
   t_ = t_s;
   initialized_ = true;
 }
@@ -242,6 +245,12 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
       A(kTilt, kTilt) = A(kTilt + 1, kTilt + 1) = phi;
       Q(kTilt, kTilt) = Q(kTilt + 1, kTilt + 1) = config_.tilt_sigma * config_.tilt_sigma * (1.0 - phi * phi);
     }
+    if (config_.estimate_gain) {
+      const Eigen::Index g = gain_index();
+      const double phi = std::exp(-dt / config_.gain_tau_s);
+      A(g, g) = phi;
+      Q(g, g) = config_.gain_sigma * config_.gain_sigma * (1.0 - phi * phi);
+    }
     s_ = A * s_;
     P_ = A * P_ * A.transpose() + Q;
     P_ = (0.5 * (P_ + P_.transpose())).eval();
@@ -251,8 +260,8 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
     // H = [0 I] on the tilt slopes; Joseph form, so that P stays symmetric positive definite.
     const auto [z, sd] = *tilt_obs;
     const Eigen::Matrix2d S = P_.block<2, 2>(kTilt, kTilt) + sd * sd * Eigen::Matrix2d::Identity();
-    const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 6, 2> PHt = P_.middleCols<2>(kTilt);
-    const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 6, 2> K = PHt * S.inverse();
+    const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 7, 2> PHt = P_.middleCols<2>(kTilt);
+    const Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 7, 2> K = PHt * S.inverse();
     s_ += K * (z - s_.segment<2>(kTilt));
     Covariance IKH = Covariance::Identity(n, n);
     IKH.middleCols<2>(kTilt) -= K;
@@ -274,11 +283,13 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
       dn = slope_normal_jacobian(s[kTilt], s[kTilt + 1]);
     }
     const RssGradient g = rss_with_gradient(map_.leds[static_cast<std::size_t>(i)], M, r, nrm);
-    h = g.rss;
+    const double gain = config_.estimate_gain ? std::exp(s[gain_index()]) : 1.0;
+    h = gain * g.rss;
     H_i.setZero(n);
-    H_i[0] = g.d_position.x();
-    H_i[1] = g.d_position.y();
-    if (config_.estimate_tilt) H_i.segment<2>(kTilt) = (dn.transpose() * g.d_normal).transpose();
+    H_i[0] = gain * g.d_position.x();
+    H_i[1] = gain * g.d_position.y();
+    if (config_.estimate_tilt) H_i.segment<2>(kTilt) = gain * (dn.transpose() * g.d_normal).transpose();
+    if (config_.estimate_gain) H_i[gain_index()] = h;  // d(g h) / d ln g
     return g.rss > 0.0;
   };
 
@@ -304,7 +315,8 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
       G.col(k) = (rss_with_gradient(led, M, a, nrm).d_position.head<2>() -
                   rss_with_gradient(led, M, b, nrm).d_position.head<2>()) / (2.0 * d);
     }
-    const Eigen::Matrix2d GP = 0.5 * (G + G.transpose()) * Pxy;
+    const double gain = config_.estimate_gain ? std::exp(s[gain_index()]) : 1.0;
+    const Eigen::Matrix2d GP = 0.5 * gain * (G + G.transpose()) * Pxy;
     return 0.5 * (GP * GP).trace();
   };
 

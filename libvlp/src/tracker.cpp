@@ -132,6 +132,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     out.position_m = {filter_.x_m(), filter_.y_m()};
     out.velocity_mps = {filter_.vx_mps(), filter_.vy_mps()};
     out.tilt = filter_.tilt();
+    if (config_.ekf.estimate_gain) out.gain = std::exp(filter_.log_gain());
     out.covariance = filter_.covariance().topLeftCorner<4, 4>();
     out.position_sigma_m = filter_.position_sigma_m();
   };
@@ -157,7 +158,8 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     double lowest_z = 0.0;
     for (const std::size_t j : fix.suspects) {
       const auto k = static_cast<Eigen::Index>(j);
-      const double h = vlp::rss(map().leds[j], map().receiver.lambertian_order, p, normal);
+      const double h = std::exp(filter_.log_gain()) *
+                       vlp::rss(map().leds[j], map().receiver.lambertian_order, p, normal);
       const double s = ekf_sigma.size() == n && std::isfinite(ekf_sigma[k]) && ekf_sigma[k] > 0.0 ? ekf_sigma[k] : h;
       const double z = s > 0.0 ? (rss[k] - h) / s : 0.0;
       if (z < lowest_z) lowest = j, lowest_z = z;

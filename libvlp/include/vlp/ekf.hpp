@@ -34,6 +34,12 @@ struct EkfConfig {
   bool estimate_tilt = false;
   double tilt_sigma = 0.1;                // slope, about 6 degrees
   double tilt_tau_s = 5.0;
+  // Estimate a gain g common to all LEDs' RSS (h_i = g h_i(x, tilt): the receiver's
+  // amplifier or supply drifting, the lamps dimming together) as ln g, a first-order
+  // Gauss-Markov process of stationary sigma gain_sigma and correlation time gain_tau_s.
+  bool estimate_gain = false;
+  double gain_sigma = 0.1;                // of ln g, about 10 %
+  double gain_tau_s = 30.0;
   // Manoeuvre detection: when the LEDs' joint NIS at the prediction exceeds its
   // chi-square quantile of this upper-tail probability, P^- is faded by NIS / k (at most
   // max_fading) before the update. 0 turns it off.
@@ -90,9 +96,9 @@ struct TrackStep {
 
 class Ekf {
  public:
-  // At most 6 states: no heap allocation per step.
-  using State = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
-  using Covariance = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
+  // At most 7 states (position, velocity, tilt, log gain): no heap allocation per step.
+  using State = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 7, 1>;
+  using Covariance = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 7, 7>;
 
   explicit Ekf(RoomMap map, EkfConfig config = {});
 
@@ -146,6 +152,9 @@ class Ekf {
   double vy_mps() const { return s_[3]; }
   // Slopes (tx, ty) of the receiver normal: estimated, or the map's.
   Eigen::Vector2d tilt() const;
+  // ln g of the common gain (estimate_gain), 0 otherwise; its index in the state.
+  double log_gain() const { return config_.estimate_gain ? s_[gain_index()] : 0.0; }
+  Eigen::Index gain_index() const { return config_.estimate_tilt ? 6 : 4; }
   Eigen::Vector3d normal() const;
   double time_s() const { return t_; }
   Eigen::Index dimension() const { return s_.size(); }

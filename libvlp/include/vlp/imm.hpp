@@ -83,6 +83,11 @@ class Imm {
   double vx_mps() const { return s_[2]; }
   double vy_mps() const { return s_[3]; }
   Eigen::Vector2d tilt() const;
+  // ln g of the common gain (EkfConfig::estimate_gain), 0 otherwise.
+  double log_gain() const {
+    const Ekf& m = models_.front();
+    return m.config().estimate_gain ? s_[m.gain_index()] : 0.0;
+  }
   double time_s() const { return models_.front().time_s(); }
   const State& state() const { return s_; }
   const Covariance& covariance() const { return P_; }

@@ -53,6 +53,7 @@ struct TrackerOutput {
   Eigen::Vector2d position_m = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Vector2d velocity_mps = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Vector2d tilt = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
+  double gain = std::numeric_limits<double>::quiet_NaN();  // common gain g (EkfConfig::estimate_gain), else NaN
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  // of [x, y, vx, vy]
   double position_sigma_m = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::size_t> rejected;  // LEDs rejected as blocked this frame (fix outliers, EKF gate below)
