@@ -44,6 +44,7 @@ struct TrackServiceConfig {
   std::string noise_model = "model_error";  // or paper (Eq. 22 as printed)
   double model_error = vlp::NoiseModelConfig{}.default_model_error;  // e of LEDs the map gives none
   std::string tilt = "map";                 // map (known or level) or estimate
+  std::string gain = "fixed";               // or estimate: a gain common to all LEDs (EkfConfig::estimate_gain)
   double max_blocking_ms = 10.0;   // longest a slow reliable reader may hold a write
 
   void validate() const {
@@ -58,6 +59,7 @@ struct TrackServiceConfig {
     if (noise_model != "model_error" && noise_model != "paper")
       throw ConfigError(s, 0, "noise_model", "must be model_error or paper");
     if (tilt != "map" && tilt != "estimate") throw ConfigError(s, 0, "tilt", "must be map or estimate");
+    if (gain != "fixed" && gain != "estimate") throw ConfigError(s, 0, "gain", "must be fixed or estimate");
     tracker_config().validate();
   }
   vlp::SolverKind solver_kind() const {
@@ -78,6 +80,7 @@ struct TrackServiceConfig {
     c.ekf.default_variance = default_variance;
     c.ekf.max_dt_s = max_gap_s;
     c.ekf.estimate_tilt = tilt == "estimate";
+    c.ekf.estimate_gain = gain == "estimate";
     c.noise.kind = noise_model == "paper" ? vlp::NoiseModelKind::paper : vlp::NoiseModelKind::model_error;
     c.noise.default_model_error = model_error;
     return c;
@@ -111,8 +114,8 @@ class TrackService {
       if (led.id.size() >= sizeof(vlp_LedId))
         throw ConfigError(cfg.map_path, 0, "leds", "LED id '" + led.id + "' longer than " +
                                                        std::to_string(sizeof(vlp_LedId) - 1));
-    spdlog::info("map {}: {} LEDs; solver {}, accel noise {} m/s^2, noise model {}, tilt {}; receivers: {}",
-                 cfg.map_path, map_.leds.size(), cfg.solver, cfg.accel_noise_mps2, cfg.noise_model, cfg.tilt,
+    spdlog::info("map {}: {} LEDs; solver {}, accel noise {} m/s^2, noise model {}, tilt {}, gain {}; receivers: {}",
+                 cfg.map_path, map_.leds.size(), cfg.solver, cfg.accel_noise_mps2, cfg.noise_model, cfg.tilt, cfg.gain,
                  receivers_.filter().describe());
   }
 
@@ -376,6 +379,7 @@ int main(int argc, char** argv) {
     o.add("noise_model", cfg.noise_model, "R: model_error (Allan sigma^2 + (e P)^2) or paper (Eq. 22)");
     o.add("model_error", cfg.model_error, "relative model error e of LEDs the map gives none (negative: estimated online)");
     o.add("tilt", cfg.tilt, "receiver tilt: map (the map's roll/pitch, or level) or estimate");
+    o.add("gain", cfg.gain, "fixed, or estimate a gain common to all LEDs with the track");
     o.add("max_blocking_ms", cfg.max_blocking_ms, "longest a slow reliable reader may block a write");
     svc.parse(ac, av);
     svc.validate(cfg);

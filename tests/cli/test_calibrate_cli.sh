@@ -30,6 +30,13 @@ awk -F'\t' 'BEGIN{OFS="\t"} /^#/{next} $1=="t"{print $0, "heading_deg"; next} {k
 check "a constant heading_deg changes no output" "cmp -s $work/t.json $work/t0.json"
 check "heading_deg is not an ignored column" "! grep -q \"'heading_deg'\" $work/t0.err"
 check "a turning heading_deg turns the tilt" "! cmp -s <(jq -c .tilt_deg $work/t.json) <(jq -c .tilt_deg $work/t6.json)"
+"$vlp" track --map "$data/room.toml" --gain estimate --json "$data/field-185802.tsv" >"$work/tg.json" 2>/dev/null
+check "--gain estimate: every row says its gain" \
+  "jq -e -s 'length > 60 and all(.gain | type == \"number\" and . > 0)' $work/tg.json >/dev/null"
+check "--gain fixed (the default) says none" "jq -e -s 'all(has(\"gain\") | not)' $work/t.json >/dev/null"
+if "$vlp" track --map "$data/room.toml" --gain sometimes "$data/field-185802.tsv" >/dev/null 2>"$work/e6"; then
+  echo "FAIL: --gain sometimes accepted"; fail=1
+else check "--gain: a bad value refused and named" "grep -q sometimes $work/e6"; fi
 
 # Refusals: a survey without truth columns, a missing map, a bad --fit.
 grep -v '^#' "$data/field-185802.tsv" | cut -f1-9 >"$work/no-truth.tsv"
@@ -112,10 +119,16 @@ check "--fit gain --survey-tilt 0.05: model-error R no worse than equal weights 
 check "every run: a receiver order fitted on the others, with its standard error" \
   "jq -e 'all(.runs[]; .receiver_order.se > 0 and (.receiver_order.value | . > 0.2 and . < 3))' \
      $work/field.json >/dev/null"
-# Issue 6 targets: the tilted run's (0.10 m) is met; all runs together beat the
-# authors' own solution.
-check "tracker: the tilted run within 0.10 m mean" \
-  "jq -e '.runs[] | select(.description | test(\"tilted\")) | .track.mean_m <= 0.10' $work/field.json >/dev/null"
+# Issue 6 targets, each run calibrated on the two others: mean horizontal error at most
+# 0.10 m on the blocked and the tilted run, 0.08 m on the clean one.
+target='{"LEDs blocked": 0.10, "tilted": 0.10, "no blockage": 0.08}'
+check "tracker: the issue's mean-error targets on every run (0.10 / 0.10 / 0.08 m)" \
+  "jq -e --argjson t '$target' '[.runs[] | . as \$r | \$t | to_entries[] as \$e
+     | select(\$r.description | test(\$e.key)) | \$r.track.mean_m <= \$e.value] | length == 3 and all' \
+     $work/field.json >/dev/null"
+check "the tracker's common gain is estimated by default, --gain fixed turns it off" \
+  "jq -e '.gain == \"estimate\"' $work/field.json >/dev/null &&
+   \"$vlp\" eval field $data --gain fixed --json 2>/dev/null | jq -e '.gain == \"fixed\"' >/dev/null"
 check "tracker: all runs below the authors' own mean error" \
   "jq -e '.all.track.mean_m < .all.authors.mean_m' $work/field.json >/dev/null"
 # --calibrate-on: every run calibrated on one run alone; that run on the nominal map.

@@ -59,6 +59,12 @@ TEST(ServiceInputs, MapThatIsADeviceDirectoryOrHugeIsRefused) {
   expect_config_error({bin("vlp-track"), "--map", dir / "big.toml"}, "larger than 16777216 bytes", dir / "c.log");
 }
 
+TEST(ServiceInputs, TrackGainSettingIsValidated) {
+  TempDir dir;
+  expect_config_error({bin("vlp-track"), "--map", map_path(), "--gain", "sometimes"}, "must be fixed or estimate",
+                      dir / "a.log");
+}
+
 TEST(ServiceInputs, ConfigThatIsADeviceIsRefused) {
   TempDir dir;
   expect_config_error({bin("vlp-allan"), "--state-dir", dir / "state", "--config", "/dev/zero"},

@@ -210,6 +210,8 @@ const Registrar reg{"eval", "Reproduce the paper's studies and check against the
                     "Calibrate every run on these runs only (VLP file names, comma separated; default: each on "
                     "all others)");
   field->add_option("--tilt", f->tilt, "The tracker's receiver tilt: estimate (default), level or ROLL,PITCH");
+  field->add_option("--gain", f->gain, "The tracker's common gain of all LEDs: estimate (default) or fixed")
+      ->check(CLI::IsMember({"fixed", "estimate"}));
   field->add_option("--survey-tilt", f->survey_tilt_sigma,
                     "Prior sigma (slope) of each calibration row's receiver tilt, estimated with the LEDs; 0: level "
                     "(default)");

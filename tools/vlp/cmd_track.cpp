@@ -20,6 +20,7 @@ namespace {
 struct TrackOptions {
   std::string map_path, noise_path, csv_path;
   double accel_noise_mps2 = walking_ekf().accel_noise_mps2;
+  std::string gain = "fixed";  // or estimate (EkfConfig::estimate_gain)
   EstimatorOptions estimator;
   bool json = false;
 };
@@ -37,6 +38,7 @@ int run_track(const TrackOptions& o) {
   TrackerConfig cfg;
   cfg.ekf.accel_noise_mps2 = o.accel_noise_mps2;
   cfg.ekf.estimate_tilt = o.estimator.apply_tilt(map);
+  cfg.ekf.estimate_gain = o.gain == "estimate";
   cfg.noise = o.estimator.noise();
   Tracker tracker(map, cfg);
   const Eigen::VectorXd sigma = noise_vector(o.noise_path, map);
@@ -78,6 +80,7 @@ int run_track(const TrackOptions& o) {
                                 {"status", std::string(to_string(out.fix.status))}}}};
       if (cfg.ekf.estimate_tilt && out.have_track)
         j["tilt_deg"] = {degrees(out.tilt.x()), degrees(out.tilt.y())};
+      if (cfg.ekf.estimate_gain && out.have_track) j["gain"] = out.gain;
       if (!out.step.message.empty()) j["message"] = out.step.message;
       if (truth_x && truth_y && out.have_track)
         j["error_m"] = std::hypot(out.position_m.x() - row.extra[*truth_x], out.position_m.y() - row.extra[*truth_y]);
@@ -98,6 +101,9 @@ const Registrar reg{"track", "Track (ALSQ fixes and the EKF of Table II) over th
                  "NOISE.json: {\"LED id\": sigma}, white sigma from Allan variance; without it R is the "
                  "model error alone (or, with --noise-model paper, C_R scaled by the variance factor)");
   app.add_option("--accel-noise", o->accel_noise_mps2, "Process noise: white acceleration, m/s^2/sqrt(Hz)");
+  app.add_option("--gain", o->gain,
+                 "fixed (the map's constants) or estimate: a gain common to all LEDs, slowly varying, with the track")
+      ->check(CLI::IsMember({"fixed", "estimate"}));
   o->estimator.add_to(app);
   app.add_flag("--json", o->json, "One JSON object per row");
   app.add_option("rss_csv", o->csv_path, "RSS CSV: t,<led id>,..., or - for stdin")->required();

@@ -392,6 +392,7 @@ int run_field(const FieldOptions& o) {
   cfg.use_accel = o.accel;
   cfg.accel_tilt_sigma = o.accel_tilt_sigma;
   cfg.tracker.ekf.accel_noise_mps2 = o.accel_noise_mps2;
+  cfg.tracker.ekf.estimate_gain = o.gain == "estimate";
   const std::vector<FieldRun> runs = read_runs(dir, map);
   std::stringstream names(o.calibrate_on);
   for (std::string name; std::getline(names, name, ',');) {
@@ -412,7 +413,7 @@ int run_field(const FieldOptions& o) {
                     {"allan", to_json(r.allan)}, {"model_error", to_json(r.model)}, {"track", to_json(r.track)},
                     {"blockage", {{"flagged", r.blockage.flagged}, {"detected", r.blockage.detected},
                                   {"unflagged", r.blockage.unflagged}, {"false_alarms", r.blockage.false_alarms}}}});
-    std::cout << nlohmann::json{{"map", map_source}, {"fit", o.fit}, {"tilt", o.tilt}, {"runs", jr},
+    std::cout << nlohmann::json{{"map", map_source}, {"fit", o.fit}, {"tilt", o.tilt}, {"gain", o.gain}, {"runs", jr},
                                 {"all", {{"authors", to_json(st.reference)}, {"equal", to_json(st.equal)},
                                          {"allan", to_json(st.allan)}, {"model_error", to_json(st.model)},
                                          {"track", to_json(st.track)}}}}
@@ -420,9 +421,9 @@ int run_field(const FieldOptions& o) {
               << "\n";
     return 0;
   }
-  std::printf("field runs in %s; map %s; constants fitted (--fit %s, --survey-tilt %g) on %s; tilt %s\n",
+  std::printf("field runs in %s; map %s; constants fitted (--fit %s, --survey-tilt %g) on %s; tilt %s; gain %s\n",
               o.dir.c_str(), map_source.c_str(), o.fit.c_str(), o.survey_tilt_sigma,
-              o.calibrate_on.empty() ? "the other runs" : o.calibrate_on.c_str(), o.tilt.c_str());
+              o.calibrate_on.empty() ? "the other runs" : o.calibrate_on.c_str(), o.tilt.c_str(), o.gain.c_str());
   std::printf("horizontal error, m; no_pos: rows without a position; ok>0.5: reported ok, > 0.5 m from the truth;\n"
               "in_95%%ell: truth inside the 95%% error ellipse of the reported covariance\n");
   for (const auto& r : st.runs) {

@@ -7,7 +7,8 @@ namespace vlp::tool {
 
 struct FieldOptions {
   // gain,receiver and level calibration rows: measured best on the shared runs (README).
-  std::string dir, map_path, fit = "gain,receiver", tilt = "estimate";
+  // gain estimate: a common gain as a tracker state (EkfConfig::estimate_gain), measured best too.
+  std::string dir, map_path, fit = "gain,receiver", tilt = "estimate", gain = "estimate";
   double survey_tilt_sigma = 0.0;  // per-row tilt of the calibration runs (0: level)
   std::string calibrate_on;  // comma-separated run names (empty: each run on all others)
   double tilt_sigma = 0.1, tilt_tau_s = 5.0, accel_noise_mps2 = 2.0;
