@@ -600,3 +600,29 @@ TEST(Tracker, CommonGainDriftIsTracked) {
   EXPECT_LT(ge, 0.05);  // within half the drift's amplitude, all the way
   EXPECT_LT(drift_state, drift_fixed);
 }
+
+// Kept inside the walls means inside them: the IMM's combined position, a mixture of its
+// models' positions on the wall, once came out 1e-15 m beyond it (the field run's
+// blocked stretch with --accel, counted outside the room).
+TEST(Imm, ConstrainedPositionIsInsideTheWallsExactly) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int outside = 0, moved = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    vlp::Imm imm(map, vlp::walking_ekf());
+    const double wall = 4.0 + u(rng);  // the box's x wall, below the receiver's true x
+    vlp::Fix f;
+    f.position_m << wall - 0.1, 1.0 + 3.0 * u(rng), map.receiver.height_m;
+    f.covariance.topLeftCorner<2, 2>() = Eigen::Matrix2d::Identity() * 0.09;
+    f.status = vlp::FixStatus::ok;
+    imm.initialize(f, 0.0);
+    imm.update(0.5, noisy_rss(map, {wall + 0.3, f.position_m.y()}, rng), true_sigma());
+    if (!imm.constrain_position({0.0, 0.0}, {wall, 5.0})) continue;
+    ++moved;
+    outside += imm.x_m() > wall || imm.x_m() < 0.0;
+  }
+  std::printf("%d of 300 constrained, %d of them outside the walls\n", moved, outside);
+  ASSERT_GT(moved, 100);
+  EXPECT_EQ(outside, 0);
+}

@@ -83,8 +83,12 @@ void Imm::turn(double turn_rad) {
 bool Imm::constrain_position(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
   bool moved = false;
   for (Ekf& m : models_) moved |= m.constrain_position(lo, hi);
-  if (moved) combine();
-  return moved;
+  if (!moved) return false;
+  combine();
+  // The mixture of positions inside the box is inside it; only rounding (weights summing
+  // to 1 + 1e-16 times a wall's coordinate) can put it a hair outside.
+  for (Eigen::Index k = 0; k < 2; ++k) s_[k] = std::clamp(s_[k], lo[k], hi[k]);
+  return true;
 }
 
 TrackStep Imm::update(double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& sigma,
