@@ -212,6 +212,8 @@ const Registrar reg{"eval", "Reproduce the paper's studies and check against the
   field->add_option("--tilt", f->tilt, "The tracker's receiver tilt: estimate (default), level or ROLL,PITCH");
   field->add_option("--gain", f->gain, "The tracker's common gain of all LEDs: estimate (default) or fixed")
       ->check(CLI::IsMember({"fixed", "estimate"}));
+  field->add_option("--gain-sigma", f->gain_sigma, "Tracker: stationary sigma of the common gain's logarithm");
+  field->add_option("--gain-tau", f->gain_tau_s, "Tracker: correlation time of the common gain, s");
   field->add_option("--survey-tilt", f->survey_tilt_sigma,
                     "Prior sigma (slope) of each calibration row's receiver tilt, estimated with the LEDs; 0: level "
                     "(default)");

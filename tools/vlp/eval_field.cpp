@@ -393,6 +393,8 @@ int run_field(const FieldOptions& o) {
   cfg.accel_tilt_sigma = o.accel_tilt_sigma;
   cfg.tracker.ekf.accel_noise_mps2 = o.accel_noise_mps2;
   cfg.tracker.ekf.estimate_gain = o.gain == "estimate";
+  cfg.tracker.ekf.gain_sigma = o.gain_sigma;
+  cfg.tracker.ekf.gain_tau_s = o.gain_tau_s;
   const std::vector<FieldRun> runs = read_runs(dir, map);
   std::stringstream names(o.calibrate_on);
   for (std::string name; std::getline(names, name, ',');) {
