@@ -1,7 +1,8 @@
 #pragma once
 // Tracking: extended Kalman filter of Table II with a constant-velocity state
 // s = [x, y, vx, vy] (and, when the receiver's tilt is estimated, its normal's slopes
-// [tx, ty] as a Gauss-Markov process), the RSS channel model as measurement function,
+// [tx, ty] as a Gauss-Markov process; when a gain common to all LEDs is, its logarithm
+// ln g last, another), the RSS channel model as measurement function,
 // R from Allan variance and the model error (noise_model.hpp), Mahalanobis gating per
 // LED, an iterated measurement update and a Joseph-form covariance update.
 #include <Eigen/Core>
