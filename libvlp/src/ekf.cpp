@@ -537,8 +537,7 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
   P_ = 0.5 * (Pn + Pn.transpose());
 
   step.leds_used = static_cast<int>(k);
-  std::string why = not_ok_reason(config_, step.leds_used, position_sigma_m(),
-                                 config_.estimate_tilt ? tilt() : Eigen::Vector2d::Constant(std::nan("")));
+  std::string why = not_ok_reason(config_, step.leds_used, position_sigma_m(), tilt());
   step.status = why.empty() ? TrackStatus::ok : TrackStatus::degraded;
   if (!why.empty()) step.message = std::move(why);
   return step;
@@ -550,7 +549,7 @@ std::string not_ok_reason(const EkfConfig& config, int leds_used, double positio
   if (!(position_sigma_m <= config.max_ok_sigma_m))
     return "position sigma " + std::to_string(position_sigma_m) + " m above max_ok_sigma_m";
   const double bound = -2.0 * std::log(config.tilt_ok_probability);  // chi-square quantile, 2 dof
-  if (tilt.allFinite() && tilt.squaredNorm() / (config.tilt_sigma * config.tilt_sigma) > bound)
+  if (config.estimate_tilt && tilt.allFinite() && tilt.squaredNorm() / (config.tilt_sigma * config.tilt_sigma) > bound)
     return "tilt slope " + std::to_string(tilt.norm()) + " beyond its prior (tilt_sigma " +
            std::to_string(config.tilt_sigma) + ", tilt_ok_probability): the model is bent to fit";
   return "";

@@ -158,9 +158,7 @@ TrackStep Imm::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
   const auto best = static_cast<std::size_t>(std::max_element(mu_.begin(), mu_.end()) - mu_.begin());
   TrackStep step = steps_of[best];
   if (step.status == TrackStatus::ok || step.status == TrackStatus::degraded) {
-    const EkfConfig& ec = first.config();
-    std::string why = not_ok_reason(ec, step.leds_used, position_sigma_m(),
-                                    ec.estimate_tilt ? tilt() : Eigen::Vector2d::Constant(std::nan("")));
+    std::string why = not_ok_reason(first.config(), step.leds_used, position_sigma_m(), tilt());
     if (step.status == TrackStatus::degraded) step.message.clear();  // the model's own reason, maybe no longer true
     step.status = why.empty() ? TrackStatus::ok : TrackStatus::degraded;
     if (!why.empty()) step.message = std::move(why);

@@ -57,8 +57,9 @@ struct EkfConfig {
   void validate() const;                  // throws ConfigError(file "EkfConfig", key)
 };
 
-// Why an update from leds_used LEDs with this position sigma and tilt (NaN: not
-// estimated) is not ok; empty when it is (EkfConfig::max_ok_sigma_m, tilt_ok_probability).
+// Why an update from leds_used LEDs with this position sigma and tilt is not ok; empty
+// when it is (EkfConfig::max_ok_sigma_m; tilt_ok_probability when estimate_tilt, the tilt
+// NaN when unknown).
 std::string not_ok_reason(const EkfConfig& config, int leds_used, double position_sigma_m,
                           const Eigen::Vector2d& tilt);
 
