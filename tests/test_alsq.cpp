@@ -776,3 +776,84 @@ TEST(Outliers, ManyLedsTheOtherSetsNotTriedAreNamed) {
               testing::HasSubstr("64 other sets of 2 LEDs left out tried, none passes; the rest were not"));
   EXPECT_LT((fix.position_m - truth).norm(), 1e-6);
 }
+
+namespace {
+
+struct SharedGainRun {
+  int not_ok = 0;
+  double mean_error_m = 0.0;
+  double inside_95 = 0.0;  // share of fixes whose 95 % ellipse holds the truth
+  Eigen::VectorXd normalised_residual2;  // per LED, mean of v^2 / (r R_ii)
+};
+
+// Frames in the paper room whose five readings share a gain error (sigma 10 %: the
+// receiver's, the supply's) besides their own 1 %.
+SharedGainRun shared_gain_run(double common_gain_sigma, std::uint64_t seed) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  vlp::AlsqConfig c;
+  c.common_gain_sigma = common_gain_sigma;
+  const vlp::PositionSolver solver(map, c);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n01;
+  std::uniform_real_distribution<double> u(0.5, 4.5);
+  const double chi2_95 = -2.0 * std::log(0.05);  // 2 dof
+  SharedGainRun out;
+  out.normalised_residual2 = Eigen::VectorXd::Zero(5);
+  Eigen::VectorXd counted = Eigen::VectorXd::Zero(5);
+  constexpr int kFrames = 2000;
+  for (int k = 0; k < kFrames; ++k) {
+    const Eigen::Vector3d p = at_receiver(map, u(rng), u(rng));
+    const double gain = std::exp(0.1 * n01(rng));
+    Eigen::VectorXd z = noiseless(map, p) * gain, sigma(5);
+    for (Eigen::Index i = 0; i < 5; ++i) {
+      z[i] *= 1.0 + 0.01 * n01(rng);
+      // Without the common gain in the fix, its share counted in each LED's own sigma.
+      sigma[i] = z[i] * (common_gain_sigma > 0.0 ? 0.01 : std::hypot(0.01, 0.1));
+    }
+    const vlp::Fix f = solver.solve(z, sigma);
+    out.not_ok += !f.ok();
+    const Eigen::Vector2d e = f.position_m.head<2>() - p.head<2>();
+    out.mean_error_m += e.norm() / kFrames;
+    out.inside_95 += (e.dot(f.covariance.topLeftCorner<2, 2>().ldlt().solve(e)) <= chi2_95) / double(kFrames);
+    for (Eigen::Index i = 0; i < 5; ++i)
+      if (f.redundancy[i] > 0.05) {
+        out.normalised_residual2[i] += f.residual[i] * f.residual[i] / (f.redundancy[i] * sigma[i] * sigma[i]);
+        counted[i] += 1.0;
+      }
+  }
+  out.normalised_residual2.array() /= counted.array();
+  return out;
+}
+
+}  // namespace
+
+// Issue 6 (noise_model.hpp): an error all LEDs share, weighted as if each LED had its own,
+// biases the fix; as the fix's common-gain unknown it is taken up, the covariance
+// still holds the truth as often as it claims, and the residuals and redundancy numbers
+// the online model-error estimate uses still satisfy E[v^2] = r R.
+TEST(SharedModelError, CommonGainInTheFixTakesUpWhatAllLedsShare) {
+  const SharedGainRun apart = shared_gain_run(0.0, 41);
+  const SharedGainRun common = shared_gain_run(0.1, 41);
+  std::printf("mean error: per-LED sigma %.4f m, common gain %.4f m; inside the 95%% ellipse %.3f; "
+              "not ok %d and %d of 2000\n",
+              apart.mean_error_m, common.mean_error_m, common.inside_95, apart.not_ok, common.not_ok);
+  EXPECT_LT(common.mean_error_m, 0.5 * apart.mean_error_m);
+  // The residual test sees R as it is: few false drops (1e-4 configured; up to 0.5 %
+  // allowed for the linearisation about the measured RSS).
+  EXPECT_LE(common.not_ok, 10);
+  EXPECT_NEAR(common.inside_95, 0.95, 0.015);
+  for (Eigen::Index i = 0; i < 5; ++i) {
+    std::printf("LED%ld: mean v^2 / (r R) %.3f\n", static_cast<long>(i + 1), common.normalised_residual2[i]);
+    EXPECT_NEAR(common.normalised_residual2[i], 1.0, 0.1);
+  }
+}
+
+TEST(SharedModelError, CommonGainSigmaIsValidated) {
+  vlp::AlsqConfig c;
+  c.common_gain_sigma = -0.1;
+  EXPECT_THROW(c.validate(), vlp::ConfigError);
+  c.common_gain_sigma = kNaN;
+  EXPECT_THROW(c.validate(), vlp::ConfigError);
+  c.common_gain_sigma = 1.0;
+  EXPECT_THROW(c.validate(), vlp::ConfigError);
+}

@@ -47,6 +47,8 @@ void AlsqConfig::validate() const {
   if (estimate_tilt && solve_height) fail("estimate_tilt", "cannot be combined with solve_height");
   if (!(tilt_prior_sigma > 0.0) || !std::isfinite(tilt_prior_sigma))
     fail("tilt_prior_sigma", "must be finite and > 0");
+  if (!(common_gain_sigma >= 0.0 && common_gain_sigma < 1.0))
+    fail("common_gain_sigma", "must be in [0, 1) (a relative standard deviation; 0: none)");
   if (!(rival_probability > 0.0 && rival_probability <= 1.0)) fail("rival_probability", "must be in (0, 1]");
   if (!(outside_room_margin_m >= 0.0) || !std::isfinite(outside_room_margin_m))
     fail("outside_room_margin_m", "must be finite and >= 0");
@@ -67,7 +69,12 @@ template <int D> using Normal = Eigen::Matrix<double, D, D>;
 
 // The measurement model over the LEDs in use; state [x, y] at the receiver height
 // (2-D, the receiver's normal known), [x, y, z], or [x, y, tx, ty] (2-D with the tilt
-// slopes of the normal, under a zero-mean prior of weight tilt_w).
+// slopes of the normal, under a zero-mean prior of weight tilt_w). With gain_var > 0 a
+// gain common to all LEDs, exp(gamma) with gamma ~ N(0, gain_var), is a further unknown,
+// eliminated in closed form: its regressor is the measured RSS (dP/dgamma = P), so
+// R = W^-1 + gain_var P P^T and R^-1 follows by Sherman-Morrison. With
+// u = sum w P h, s = sum w P^2, a = sum w P dz and q = s + 1 / gain_var:
+// N = sum w h h^T - u u^T / q, g = sum w h dz - u a / q, chi2 = sum w dz^2 - a^2 / q.
 template <int D>
 struct Problem {
   const std::vector<Obs>& obs;
@@ -75,6 +82,7 @@ struct Problem {
   double height_m;
   Eigen::Vector3d normal;  // D = 2, 3
   double tilt_w = 0.0;     // D = 4: 1 / tilt_prior_sigma^2
+  double gain_var = 0.0;   // common_gain_sigma^2; 0: no common gain
 
   Eigen::Vector3d point(const State<D>& s) const {
     if constexpr (D == 3) return s;
@@ -97,6 +105,8 @@ struct Problem {
       n = slope_normal(s[2], s[3]);
       dn = slope_normal_jacobian(s[2], s[3]);
     }
+    State<D> u = State<D>::Zero();
+    double s_gain = 0.0, a_gain = 0.0;
     for (const Obs& o : obs) {
       const RssGradient p = rss_with_gradient(*o.led, receiver_order, r, n);
       if (!(p.rss > 0.0)) return false;
@@ -107,6 +117,15 @@ struct Problem {
       N.noalias() += (o.w * h) * h.transpose();
       g.noalias() += (o.w * dz) * h;
       chi2 += o.w * dz * dz;
+      u.noalias() += (o.w * o.rss) * h;
+      s_gain += o.w * o.rss * o.rss;
+      a_gain += o.w * o.rss * dz;
+    }
+    if (gain_var > 0.0) {
+      const double q = s_gain + 1.0 / gain_var;
+      N.noalias() -= (u / q) * u.transpose();
+      g.noalias() -= (a_gain / q) * u;
+      chi2 -= a_gain * a_gain / q;
     }
     if constexpr (D == 4) {
       N(2, 2) += tilt_w;
@@ -118,6 +137,10 @@ struct Problem {
   }
 
   // Per LED: misclosure and redundancy number at s (Fix::residual, Fix::redundancy).
+  // With a common gain, both are those of the problem with gamma as an unknown: the
+  // misclosure less gamma^ P (gamma^ = a / q at the solution, where the step in s is 0),
+  // the redundancy 1 - w a_i^T N_a^-1 a_i with a_i = (h_i, P_i) and N_a^-1 by blocks
+  // (cov the inverse of the reduced N above).
   void residuals(const State<D>& s, const Normal<D>& cov, Fix& fix) const {
     const Eigen::Vector3d r = point(s);
     Eigen::Vector3d n = normal;
@@ -126,14 +149,33 @@ struct Problem {
       n = slope_normal(s[2], s[3]);
       dn = slope_normal_jacobian(s[2], s[3]);
     }
+    std::vector<State<D>> hs;
+    std::vector<double> dzs;
+    State<D> u = State<D>::Zero();
+    double s_gain = 0.0, a_gain = 0.0;
     for (const Obs& o : obs) {
       const RssGradient p = rss_with_gradient(*o.led, receiver_order, r, n);
       State<D> h;
       if constexpr (D == 4) h << p.d_position.head<2>(), dn.transpose() * p.d_normal;
       else h = p.d_position.template head<D>();
+      hs.push_back(h);
+      dzs.push_back(o.rss - p.rss);
+      u.noalias() += (o.w * o.rss) * h;
+      s_gain += o.w * o.rss * o.rss;
+      a_gain += o.w * o.rss * dzs.back();
+    }
+    const double q = gain_var > 0.0 ? s_gain + 1.0 / gain_var : 0.0;
+    const double gamma = q > 0.0 ? a_gain / q : 0.0;
+    const State<D> cov_u = cov * u;
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      const Obs& o = obs[k];
+      const State<D>& h = hs[k];
+      double leverage = h.dot(cov * h);
+      if (q > 0.0)
+        leverage += -2.0 * o.rss * h.dot(cov_u) / q + o.rss * o.rss * (1.0 / q + u.dot(cov_u) / (q * q));
       const auto i = static_cast<Eigen::Index>(o.index);
-      fix.residual[i] = o.rss - p.rss;
-      fix.redundancy[i] = 1.0 - o.w * h.dot(cov * h);
+      fix.residual[i] = dzs[k] - gamma * o.rss;
+      fix.redundancy[i] = 1.0 - o.w * leverage;
     }
   }
 };
@@ -479,8 +521,11 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   const double order = map.receiver.lambertian_order;
   const double height = map.receiver.height_m;
   const double tilt_w = 1.0 / (c.tilt_prior_sigma * c.tilt_prior_sigma);
+  // The common gain's prior is relative, the weights absolute: without a scale for R
+  // (C_R I) the two do not compare.
+  const double gain_var = scaleless ? 0.0 : c.common_gain_sigma * c.common_gain_sigma;
   const auto problem = [&](const std::vector<Obs>& o) {
-    return Problem<D>{o, order, height, map.receiver.normal, tilt_w};
+    return Problem<D>{o, order, height, map.receiver.normal, tilt_w, gain_var};
   };
   const auto starts_for = [&](const std::vector<Obs>& o) {
     if (initial) return std::vector<Eigen::Vector3d>{*initial};

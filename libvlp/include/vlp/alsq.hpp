@@ -55,6 +55,10 @@ struct AlsqConfig {
   // unless the RSS say otherwise). Not with solve_height.
   bool estimate_tilt = false;
   double tilt_prior_sigma = 0.05;  // slope, about 3 degrees
+  // A gain common to all LEDs (the model error they share: noise_model.hpp), as a further
+  // unknown under a zero-mean prior of this relative sigma, eliminated from the fix (it
+  // widens R along the RSS vector). 0: none (the paper's Eqs. 15 and 22).
+  double common_gain_sigma = 0.0;
   double lambda1 = 1.3;         // Eq. 21, lr growth when the misclosure shrinks
   double lambda2 = 0.7;         // Eq. 21, lr shrink when it grows
   double initial_lr = 0.5;
