@@ -29,7 +29,7 @@ vlp_component(ekf DEPS vlp::lambertian vlp::map vlp::alsq)  # chi_square_quantil
 vlp_component(noise_model DEPS vlp::alsq vlp::map)
 vlp_component(imm DEPS vlp::ekf)
 vlp_component(tracker DEPS vlp::alsq vlp::ekf vlp::imm vlp::noise_model)
-vlp_component(calibrate DEPS vlp::lambertian vlp::map)
+vlp_component(calibrate DEPS vlp::lambertian vlp::map vlp::noise_model)
 vlp_component(field DEPS vlp::calibrate vlp::tracker vlp::allan)
 vlp_component(sim DEPS vlp::lambertian vlp::map)
 vlp_component(denoise)

@@ -9,11 +9,14 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "vlp/config_error.hpp"
 #include "vlp/lambertian.hpp"
 #include "vlp/map.hpp"
+#include "vlp/noise_model.hpp"
+
 
 namespace {
 
@@ -216,6 +219,8 @@ TEST(FormatMap, CalibratedMapReadsBackTheSame) {
     EXPECT_LT((back.leds[i].axis - cal.map.leds[i].axis).norm(), 1e-15);
     EXPECT_EQ(back.leds[i].model_error, cal.map.leds[i].model_error);
   }
+  EXPECT_EQ(back.receiver.model_gain_error, cal.map.receiver.model_gain_error);
+  EXPECT_EQ(back.receiver.model_tilt_error, cal.map.receiver.model_tilt_error);
   EXPECT_EQ(back.size_m, cal.map.size_m);
   EXPECT_EQ(back.receiver.height_m, cal.map.receiver.height_m);
 }
@@ -338,4 +343,82 @@ TEST(Calibrate, ModelErrorAcrossRecordingsHoldsTheirDifference) {
   EXPECT_NEAR(by_recording.leds[2].model_error, std::hypot(0.06, 0.01), 0.01);
   EXPECT_LT(by_block.leds[2].model_error, 0.8 * by_recording.leds[2].model_error);
   for (const std::size_t i : {0u, 1u, 3u, 4u}) EXPECT_LT(by_recording.leds[i].model_error, 0.013);
+}
+
+namespace {
+
+// The paper room surveyed on a 0.5 m grid where each row's readings share a gain error
+// (sigma 5 %, the receiver's or the supply's) and a tilt of the receiver (sigma 0.04 in
+// each slope, about 2 degrees), besides each reading's own 1 %.
+std::vector<vlp::SurveyRow> shared_error_survey(const vlp::RoomMap& real, double gain_sigma, double tilt_sigma,
+                                                std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n01;
+  std::vector<vlp::SurveyRow> rows;
+  for (int pass = 0; pass < 2; ++pass)
+    for (double x = 0.25; x < 5.0; x += 0.5)
+      for (double y = 0.25; y < 5.0; y += 0.5) {
+        vlp::SurveyRow r;
+        r.position_m = {x, y, real.receiver.height_m};
+        const double gain = std::exp(gain_sigma * n01(rng));
+        const Eigen::Vector3d n = vlp::slope_normal(tilt_sigma * n01(rng), tilt_sigma * n01(rng));
+        r.rss.resize(5);
+        for (std::size_t i = 0; i < 5; ++i)
+          r.rss[static_cast<Eigen::Index>(i)] =
+              gain * vlp::rss(real.leds[i], real.receiver.lambertian_order, r.position_m, n) * (1.0 + 0.01 * n01(rng));
+        rows.push_back(r);
+      }
+  return rows;
+}
+
+// Gains alone off: calibrated on such a survey.
+vlp::Calibration shared_error_calibration(double gain_sigma, double tilt_sigma, std::uint64_t seed) {
+  Truth t;
+  for (auto& led : t.real.leds) led.lambertian_order = 1.0;
+  t.real.leds[1].position_m = t.nominal.leds[1].position_m;
+  return vlp::calibrate(t.nominal, shared_error_survey(t.real, gain_sigma, tilt_sigma, seed), {});
+}
+
+}  // namespace
+
+// Issue 6: the model error's parts that the LEDs share are measured apart from each LED's
+// own. Taken per LED, the shared gain and tilt would read as 5-15 % for every LED.
+TEST(Calibrate, SharedGainAndTiltAreMeasuredApartFromEachLedsOwn) {
+  const vlp::Calibration cal = shared_error_calibration(0.05, 0.04, 8);
+  ASSERT_TRUE(cal.ok) << cal.message;
+  std::printf("shared gain %.4f (true 0.05), tilt %.4f (true 0.04); %s\n", cal.model_gain_error, cal.model_tilt_error,
+              cal.model_error_message.c_str());
+  EXPECT_NEAR(cal.model_gain_error, 0.05, 0.01);
+  EXPECT_NEAR(cal.model_tilt_error, 0.04, 0.008);
+  EXPECT_DOUBLE_EQ(cal.map.receiver.model_gain_error, cal.model_gain_error);
+  EXPECT_DOUBLE_EQ(cal.map.receiver.model_tilt_error, cal.model_tilt_error);
+  // With three shared unknowns per row of five readings, each LED's own part is weakly
+  // determined (0.007-0.016 on 800 rows); together they are the 1 %, and none takes up
+  // the shared parts.
+  double sum2 = 0.0;
+  for (std::size_t i = 0; i < 5; ++i) {
+    std::printf("%s: own model error %.4f (true 0.01)\n", cal.leds[i].id.c_str(), cal.leds[i].model_error);
+    EXPECT_LT(cal.leds[i].model_error, 0.025) << cal.leds[i].id;
+    sum2 += cal.leds[i].model_error * cal.leds[i].model_error;
+  }
+  EXPECT_NEAR(std::sqrt(sum2 / 5.0), 0.01, 0.004);
+}
+
+TEST(Calibrate, NoSharedErrorWhereTheSurveyHasNone) {
+  const vlp::Calibration cal = shared_error_calibration(0.0, 0.0, 9);
+  ASSERT_TRUE(cal.ok) << cal.message;
+  std::printf("shared gain %.4f, tilt %.4f\n", cal.model_gain_error, cal.model_tilt_error);
+  EXPECT_LT(cal.model_gain_error, 0.004);
+  EXPECT_LT(cal.model_tilt_error, 0.004);
+}
+
+TEST(ModelErrorComponents, TooFewRowsSayWhy) {
+  const vlp::ModelErrorComponents none = vlp::estimate_model_error_components({}, 5);
+  EXPECT_FALSE(none.ok);
+  EXPECT_NE(none.message.find("too few"), std::string::npos) << none.message;
+  EXPECT_EQ(none.led.size(), 5);
+  EXPECT_TRUE(none.led.array().isNaN().all());
+  // Rows of the wrong size are left out, not read out of bounds.
+  vlp::ModelResidualRow wrong{Eigen::VectorXd::Zero(3), Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(3, 2)};
+  EXPECT_FALSE(vlp::estimate_model_error_components(std::vector<vlp::ModelResidualRow>(50, wrong), 5).ok);
 }

@@ -479,3 +479,28 @@ TEST(MapFrameId, RejectsWhatTf2Rejects) {
 }
 
 }  // namespace
+
+namespace {
+
+// The model error's shared components in [receiver] (line 9 is the empty line after it).
+TEST(MapParse, SharedModelErrorIsReadAndWrittenBack) {
+  const vlp::RoomMap none = vlp::parse_map(kBase, kFile);
+  EXPECT_EQ(none.receiver.model_gain_error, 0.0);
+  EXPECT_EQ(none.receiver.model_tilt_error, 0.0);
+  const std::string text = with_line(9, "model_gain_error = 0.03\nmodel_tilt_error = 0.08");
+  const vlp::RoomMap m = vlp::parse_map(text, kFile);
+  EXPECT_EQ(m.receiver.model_gain_error, 0.03);
+  EXPECT_EQ(m.receiver.model_tilt_error, 0.08);
+  const vlp::RoomMap back = vlp::parse_map(vlp::format_map(m, "", {}), kFile);
+  EXPECT_EQ(back.receiver.model_gain_error, 0.03);
+  EXPECT_EQ(back.receiver.model_tilt_error, 0.08);
+}
+
+TEST(MapErrors, SharedModelErrorOutOfRange) {
+  expect_error(with_line(9, "model_gain_error = -0.1"), 9, "receiver.model_gain_error", "must be in [0, 1)");
+  expect_error(with_line(9, "model_tilt_error = 1.5"), 9, "receiver.model_tilt_error", "must be in [0, 1)");
+  expect_error(with_line(9, "model_gain_error = nan"), 9, "receiver.model_gain_error", "must be finite");
+  expect_error(with_line(9, "model_tilt_error = \"small\""), 9, "receiver.model_tilt_error", "");
+}
+
+}  // namespace

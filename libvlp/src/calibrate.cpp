@@ -12,6 +12,7 @@
 
 #include "vlp/config_error.hpp"
 #include "vlp/lambertian.hpp"
+#include "vlp/noise_model.hpp"
 
 namespace vlp {
 
@@ -459,6 +460,10 @@ Calibration calibrate(const RoomMap& nominal, const std::vector<SurveyRow>& surv
   const std::size_t blocks = std::min<std::size_t>(static_cast<std::size_t>(config.folds), all_rows.size() / 2);
   const std::size_t folds = by_recording ? recordings.size() : blocks;
   std::vector<double> cv2(map.leds.size(), 0.0), cv_n(map.leds.size(), 0.0);
+  // The same held-out residuals, row by row, for the model error's components
+  // (noise_model.hpp). At the rows' given normals, or their carrier's fitted tilt: a tilt
+  // fitted to a row alone is the tilt component's to measure, not to hide.
+  std::vector<ModelResidualRow> component_rows;
   for (std::size_t f = 0; f < folds && folds >= 2; ++f) {
     const std::size_t lo = f * all_rows.size() / folds, hi = (f + 1) * all_rows.size() / folds;
     std::vector<std::size_t> train, test;
@@ -478,20 +483,37 @@ Calibration calibrate(const RoomMap& nominal, const std::vector<SurveyRow>& surv
                   config.robust_k, test_normals);
     for (const std::size_t r : test) {
       const Eigen::Vector3d& n = test_normals[r];
+      const Eigen::Vector3d& n0 = survey[r].carrier >= 0 ? test_normals[r] : normals[r];
+      const Eigen::Matrix<double, 3, 2> dn = slope_normal_jacobian(n0.x() / n0.z(), n0.y() / n0.z());
+      ModelResidualRow row{Eigen::VectorXd::Constant(n_leds, std::nan("")),
+                           Eigen::Matrix<double, Eigen::Dynamic, 2>::Constant(n_leds, 2, std::nan(""))};
       for (std::size_t i = 0; i < map.leds.size(); ++i) {
         if (!part.fits[i].ok || !pass.fits[i].ok) continue;
-        const double P = survey[r].rss[static_cast<Eigen::Index>(i)];
+        const auto k = static_cast<Eigen::Index>(i);
+        const double P = survey[r].rss[k];
         const double h = rss(part.leds[i], M, survey[r].position_m, n);
         if (!(std::isfinite(P) && P > 0.0 && h > 0.0)) continue;
         const double x = std::log(P) - std::log(h);
         if (std::abs(x) < config.robust_k * pass.fits[i].sigma) {  // outliers are not model error
           cv2[i] += x * x;
           cv_n[i] += 1.0;
+          const RssGradient g = rss_with_gradient(part.leds[i], M, survey[r].position_m, n0);
+          if (g.rss > 0.0) {
+            row.z[k] = std::log(P) - std::log(g.rss);
+            row.tilt_jacobian.row(k) = (dn.transpose() * g.d_normal).transpose() / g.rss;
+          }
         }
       }
+      component_rows.push_back(std::move(row));
     }
   }
 
+  const ModelErrorComponents components = estimate_model_error_components(component_rows, map.leds.size());
+  cal.model_error_message = components.message;
+  if (components.ok) {
+    cal.map.receiver.model_gain_error = cal.model_gain_error = components.gain;
+    cal.map.receiver.model_tilt_error = cal.model_tilt_error = components.tilt;
+  }
   int fitted = 0, seen = 0;
   for (std::size_t i = 0; i < map.leds.size(); ++i) {
     const Led& base = map.leds[i];
@@ -545,7 +567,8 @@ Calibration calibrate(const RoomMap& nominal, const std::vector<SurveyRow>& surv
       }
     }
     fit.residual_rms = std::sqrt(r2 / std::max(1.0, kept));
-    fit.model_error = cv_n[i] > 0.0 ? std::sqrt(cv2[i] / cv_n[i]) : fit.residual_rms;
+    const double own = components.ok ? components.led[static_cast<Eigen::Index>(i)] : std::nan("");
+    fit.model_error = std::isfinite(own) ? own : cv_n[i] > 0.0 ? std::sqrt(cv2[i] / cv_n[i]) : fit.residual_rms;
     fit.fitted = true;
     fit.message = "fitted in " + std::to_string(fit.iterations) + " iterations";
     Led& out = cal.map.leds[i];

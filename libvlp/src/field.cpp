@@ -187,7 +187,10 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
 
     AlsqConfig alsq = config.tracker.alsq;
     alsq.estimate_tilt = config.tracker.ekf.estimate_tilt;  // as the tracker
+    if (alsq.estimate_tilt) alsq.tilt_prior_sigma = config.tracker.ekf.tilt_sigma;
     const PositionSolver solver(map, alsq);
+    // R with the model error: its shared components as the fix's unknowns.
+    const PositionSolver model_solver(map, model_error_alsq(alsq, map));
     NoiseModelConfig noise = config.tracker.noise;
     noise.kind = NoiseModelKind::model_error;
     ModelErrorEstimator model_error(map_model_error(map, noise), noise);
@@ -206,7 +209,7 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
       t.reference.add(ref.allFinite(), ref, Eigen::Matrix2d::Constant(std::nan("")), false, truth, map, config.ok_error_m);
       if (res.accel) heading += turns[r];
       // With the accelerometer the tilt of this row is known: the fixes take it as given.
-      std::optional<PositionSolver> known;
+      std::optional<PositionSolver> known, known_model;
       Eigen::Vector2d tilt = Eigen::Vector2d::Constant(std::nan(""));
       if (res.accel) {
         tilt = to_map(heading, run.accel_slopes[r] + mount->second);
@@ -215,11 +218,16 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
         AlsqConfig row_alsq = alsq;
         row_alsq.estimate_tilt = false;
         known.emplace(row_map, row_alsq);
+        // The tilt is the accelerometer's here; the fix carries the common gain only.
+        AlsqConfig model_alsq = model_error_alsq(row_alsq, row_map);
+        model_alsq.estimate_tilt = false;
+        known_model.emplace(row_map, model_alsq);
       }
       const PositionSolver& fixer = known ? *known : solver;
+      const PositionSolver& model_fixer = known_model ? *known_model : model_solver;
       add_fix(t.equal, fixer.solve(rss), truth);
       add_fix(t.allan, fixer.solve(rss, res.allan_sigma), truth);
-      const Fix mf = fixer.solve(rss, observation_sigma(rss, model_error.sigma_or_estimate(res.allan_sigma),
+      const Fix mf = model_fixer.solve(rss, observation_sigma(rss, model_error.sigma_or_estimate(res.allan_sigma),
                                                         model_error.model_error()));
       model_error.add(mf, rss, res.allan_sigma);
       add_fix(t.model, mf, truth);

@@ -6,6 +6,7 @@
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <toml++/toml.h>
 
 namespace vlp {
@@ -202,6 +203,15 @@ RoomMap parse_map(std::string_view toml_text, std::string_view source_name,
   const double roll_deg = rd.optional_angle(receiver, "roll_deg", "receiver.roll_deg");
   const double pitch_deg = rd.optional_angle(receiver, "pitch_deg", "receiver.pitch_deg");
   map.receiver.normal = roll_pitch_normal(roll_deg * kDegree, pitch_deg * kDegree);
+  for (const auto& [name, value, limit] : {std::tuple{"model_gain_error", &map.receiver.model_gain_error, 1.0},
+                                           std::tuple{"model_tilt_error", &map.receiver.model_tilt_error, 1.0}}) {
+    const toml::node* e = receiver.get(name);
+    if (!e) continue;
+    const std::string key = std::string("receiver.") + name;
+    *value = rd.number(*e, key);
+    if (!(*value >= 0.0 && *value < limit))
+      rd.fail(*e, key, "must be in [0, " + fmt(limit) + ") (a standard deviation), got " + fmt(*value));
+  }
 
   const toml::node& led_node = rd.require(doc, "led", "led");
   if (!led_node.is_array_of_tables() || led_node.as_array()->empty())
@@ -361,6 +371,8 @@ std::string format_map(const RoomMap& map, const std::string& header, const std:
     const double roll = -std::asin(std::clamp(n.y(), -1.0, 1.0)), pitch = std::atan2(n.x(), n.z());
     out << "roll_deg = " << number(roll / kDegree) << "\npitch_deg = " << number(pitch / kDegree) << "\n";
   }
+  if (map.receiver.model_gain_error > 0.0) out << "model_gain_error = " << number(map.receiver.model_gain_error) << "\n";
+  if (map.receiver.model_tilt_error > 0.0) out << "model_tilt_error = " << number(map.receiver.model_tilt_error) << "\n";
   for (std::size_t i = 0; i < map.leds.size(); ++i) {
     const Led& led = map.leds[i];
     out << "\n";

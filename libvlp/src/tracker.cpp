@@ -26,8 +26,10 @@ namespace {
 
 TrackerConfig checked(TrackerConfig c) {
   c.validate();
-  // One tilt setting for both estimators.
+  // One tilt setting for both estimators, and one prior: the fix's is the EKF's
+  // stationary spread of the tilt.
   c.alsq.estimate_tilt = c.ekf.estimate_tilt;
+  if (c.ekf.estimate_tilt) c.alsq.tilt_prior_sigma = c.ekf.tilt_sigma;
   return c;
 }
 
@@ -35,7 +37,8 @@ TrackerConfig checked(TrackerConfig c) {
 
 Tracker::Tracker(RoomMap map, TrackerConfig config)
     : config_(checked(std::move(config))),
-      solver_(map, config_.alsq),
+      solver_(map, config_.noise.kind == NoiseModelKind::model_error ? model_error_alsq(config_.alsq, map)
+                                                                    : config_.alsq),
       filter_(map, config_.ekf, config_.imm),
       model_error_(map_model_error(map, config_.noise), config_.noise),
       allan_sigma_(Eigen::VectorXd::Constant(static_cast<Eigen::Index>(map.leds.size()),
@@ -104,6 +107,15 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   // the alternatives, and the track can tell a dropped LED's suspects apart (below).
   const Fix& fix = out.fix;
   ekf_sigma = fix_sigma;
+  // The EKF takes R as diagonal: each LED's reading gets the shared components' share of
+  // its variance at the fix (noise_model.hpp), beside its own.
+  if (!paper && fix_sigma.size() == n && fix.has_position()) {
+    const Eigen::VectorXd shared = shared_model_error(map(), fix.position_m,
+        fix.tilt.allFinite() ? slope_normal(fix.tilt.x(), fix.tilt.y()) : map().receiver.normal);
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (std::isfinite(shared[i]) && std::isfinite(fix_sigma[i]))
+        ekf_sigma[i] = std::hypot(fix_sigma[i], shared[i] * rss[i]);
+  }
   const bool scaleless = fix_sigma.size() == 0;
   if (scaleless) {
     // The variance factor while R = C_R I (see the top of tracker.hpp).

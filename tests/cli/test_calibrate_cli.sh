@@ -56,8 +56,9 @@ if "$vlp" calibrate --map "$data/room.toml" --out "$work/x.toml" --fit gain,orde
 else check "--fit order,receiver refused: they trade off" "grep -q 'trade off' $work/e4 && [[ ! -e $work/x.toml ]]"; fi
 
 # The receiver's own order, shared by all LEDs: fitted with its standard error, written
-# into the map's [receiver], and the LEDs' model errors fall with it (on this run the
-# photodiode's response is nearer cos^0.7 than cos).
+# into the map's [receiver], and the LEDs' residuals fall with it (on this run the
+# photodiode's response is nearer cos^0.7 than cos): one constant shared by five LEDs
+# lowers every one's.
 "$vlp" calibrate --map "$data/room.toml" --out "$work/rx.toml" --fit gain,receiver --json \
   "$data/field-185802.tsv" >"$work/rx.json" 2>/dev/null
 "$vlp" calibrate --map "$data/room.toml" --out "$work/g.toml" --json "$data/field-185802.tsv" \
@@ -67,8 +68,8 @@ check "--fit gain,receiver: the receiver order with its standard error" \
 check "--fit gain,receiver: the order is the map's" \
   "grep -A3 '^\[receiver\]' $work/rx.toml |
      grep -q \"lambertian_order = \$(jq -r .receiver_order.value $work/rx.json | cut -c1-6)\""
-check "--fit gain,receiver: a smaller model error for every LED than gain alone" \
-  "jq -e -s '[.[0].leds, .[1].leds] | transpose | all(.[0].model_error < .[1].model_error)' \
+check "--fit gain,receiver: a smaller residual RMS for every LED than gain alone" \
+  "jq -e -s '[.[0].leds, .[1].leds] | transpose | all(.[0].residual_rms < .[1].residual_rms)' \
      $work/rx.json $work/g.json >/dev/null"
 
 # A survey that cannot determine what is asked (one run's path for gain, order and
@@ -100,21 +101,35 @@ check "tracker: nothing reported ok more than 0.5 m off" "jq -e 'all(.runs[]; .t
 # stopped counting as ok).
 check "model-error fixes: nothing reported ok more than 0.5 m off" \
   "jq -e 'all(.runs[]; .model_error.ok_far == 0)' $work/field.json >/dev/null"
+# Under the defaults no fix is ambiguous; with the tilted receiver taken as level some are.
+"$vlp" eval field "$data" --tilt level --rows "$work/level-rows.csv" >/dev/null 2>&1
 check "--rows: an ambiguous fix more than 0.5 m off says why" \
   "awk -F, 'NR > 1 && \$13 == \"ambiguous\" && \$16 > 0.5 { n++; if (\$0 !~ /not identifiable/) bad++ }
-            END { exit !(n > 0 && bad == 0) }' $work/rows.csv"
+            END { exit !(n > 0 && bad == 0) }' $work/level-rows.csv"
 # --rows: one line per row of every run, the same errors as the summary.
 check "--rows: a header and a line for every row" \
   "[[ \$(head -1 $work/rows.csv | cut -d, -f1-5) == run,t_s,true_x_m,true_y_m,track_status && \$(( \$(wc -l <$work/rows.csv) - 1 )) -eq \$(jq '.all.track.rows' $work/field.json) ]]"
 check "--rows: its tracker errors give the summary's mean" \
   "awk -F, -v m=\$(jq '.all.track.mean_m' $work/field.json) 'NR > 1 { s += \$10; n++ } END { exit !(n > 0 && (s / n - m) ^ 2 < 1e-12) }' $work/rows.csv"
 # Issue 6: weighting by R with the model error is never worse than equal weights. It
-# holds with gains alone fitted under per-row survey tilts (the default before the
-# receiver order); with the receiver order (the default now) it does not on the tilted
-# and clean runs (README), so it is checked where it holds, and the README says where not.
+# failed on the tilted and clean runs while the model error was one independent part per
+# LED; with the shared gain and tilt measured apart (noise_model.hpp) it holds, under the
+# defaults and with gains alone fitted under per-row survey tilts.
+check "model-error R no worse than equal weights on every run" \
+  "jq -e 'all(.runs[]; .model_error.mean_m <= .equal.mean_m)' $work/field.json >/dev/null"
 "$vlp" eval field "$data" --fit gain --survey-tilt 0.05 --json >"$work/gain.json" 2>/dev/null
 check "--fit gain --survey-tilt 0.05: model-error R no worse than equal weights on every run" \
   "jq -e 'all(.runs[]; .model_error.mean_m <= .equal.mean_m)' $work/gain.json >/dev/null"
+# Each run calibrated on one other run alone: the same, on all six pairs.
+for one in VLP_2022123_171728.txt VLP_2022123_171955.txt VLP_2022123_185802.txt; do
+  "$vlp" eval field "$data" --calibrate-on "$one" --json >"$work/on-$one.json" 2>/dev/null
+  check "calibrated on $one alone: model-error R no worse than equal weights on the other runs" \
+    "jq -e 'all(.runs[] | select(.calibrated_on != \"\"); .model_error.mean_m <= .equal.mean_m)' $work/on-$one.json >/dev/null"
+done
+check "the calibrated map's shared model error: a common gain and a tilt, in the JSON and the map" \
+  "jq -e '.model_gain_error > 0 and .model_tilt_error > 0' $work/two.json >/dev/null &&
+   grep -A6 '^\[receiver\]' $work/two.toml | grep -q '^model_gain_error = ' &&
+   grep -A6 '^\[receiver\]' $work/two.toml | grep -q '^model_tilt_error = '"
 # The default calibration fits each run's receiver order on the other runs.
 check "every run: a receiver order fitted on the others, with its standard error" \
   "jq -e 'all(.runs[]; .receiver_order.se > 0 and (.receiver_order.value | . > 0.2 and . < 3))' \

@@ -77,7 +77,7 @@ int run_calibrate(const CalibrateOptions& o) {
         n << ", x " << f.position_xy.x() << " +- " << f.position_se.x() << ", y " << f.position_xy.y() << " +- "
           << f.position_se.y() << " m";
       if (cfg.fit_axis) n << ", axis slopes " << f.axis_slope.transpose() << " +- " << f.axis_se.transpose();
-      n << "; residual RMS " << percent(f.residual_rms) << ", cross-validated " << percent(f.model_error)
+      n << "; residual RMS " << percent(f.residual_rms) << ", cross-validated own error " << percent(f.model_error)
         << " (model_error)";
     }
     notes.push_back(n.str());
@@ -89,6 +89,10 @@ int run_calibrate(const CalibrateOptions& o) {
       << " (fitted, shared by all LEDs).";
     receiver_note = n.str();
   }
+  const std::string shared = "Model error shared by the LEDs (cross-validated): common gain " +
+                             percent(cal.model_gain_error) + " (model_gain_error), receiver tilt slope " +
+                             std::to_string(cal.model_tilt_error) + " (model_tilt_error); " + cal.model_error_message + ".";
+  receiver_note += "\n" + shared;
   const std::string header = "Calibrated by `vlp calibrate --fit " + o.fit + "` from " + surveys + " (" +
                              std::to_string(survey.size()) + " survey rows), starting from " + o.map_path + ".\n" +
                              cal.message + "." + receiver_note;
@@ -117,6 +121,9 @@ int run_calibrate(const CalibrateOptions& o) {
     }
     nlohmann::json j{{"ok", cal.ok}, {"message", cal.message}, {"survey_rows", survey.size()},
                      {"out", o.out_path}, {"leds", leds}};
+    j["model_gain_error"] = cal.model_gain_error;
+    j["model_tilt_error"] = cal.model_tilt_error;
+    j["model_error_message"] = cal.model_error_message;
     if (cfg.fit_receiver_order) {
       const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
       j["receiver_order"] = {{"value", num(cal.receiver_order)}, {"se", num(cal.receiver_order_se)}};
@@ -126,6 +133,7 @@ int run_calibrate(const CalibrateOptions& o) {
     std::printf("%s -> %s: %s\n", surveys.c_str(), o.out_path.c_str(), cal.message.c_str());
     if (cfg.fit_receiver_order && std::isfinite(cal.receiver_order))
       std::printf("receiver order %.4g +- %.2g (shared by all LEDs)\n", cal.receiver_order, cal.receiver_order_se);
+    std::printf("%s\n", shared.c_str());
     std::printf("%-8s %5s %5s %12s %9s %8s %8s  %s\n", "led", "rows", "rej", "gain", "gain_se", "resid", "model_e", "other");
     for (const LedFit& f : cal.leds) {
       if (!f.fitted) {

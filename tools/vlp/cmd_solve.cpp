@@ -36,6 +36,7 @@ int run_solve(const SolveOptions& o) {
   cfg.estimate_tilt = o.estimator.apply_tilt(map);
   if (cfg.estimate_tilt && o.three_d) throw std::runtime_error("--tilt estimate and --3d cannot be combined");
   const PositionSolver solver(map, cfg);
+  const PositionSolver model_solver(map, model_error_alsq(cfg, map));  // the model error's shared part
   const NoiseModelConfig noise = o.estimator.noise();
   ModelErrorEstimator model_error(map_model_error(map, noise), noise);
   const Eigen::VectorXd sigma = noise_vector(o.noise_path, map);
@@ -48,8 +49,9 @@ int run_solve(const SolveOptions& o) {
     const Eigen::VectorXd rss = Eigen::Map<const Eigen::VectorXd>(row.rss.data(), row.rss.size());
     // R (noise_model.hpp): Eq. 22 as printed, or with the model error, estimated online.
     const bool paper = noise.kind == NoiseModelKind::paper || !model_error.has_scale(sigma);
-    const Fix fix = solver.solve(
-        rss, paper ? sigma : observation_sigma(rss, model_error.sigma_or_estimate(sigma), model_error.model_error()));
+    const Fix fix = paper ? solver.solve(rss, sigma)
+                          : model_solver.solve(rss, observation_sigma(rss, model_error.sigma_or_estimate(sigma),
+                                                                      model_error.model_error()));
     if (noise.kind == NoiseModelKind::model_error && noise.online) model_error.add(fix, rss, sigma);
     if (o.json) {
       nlohmann::json j{{"t", row.t},

@@ -14,12 +14,13 @@
 // normal: the fit then alternates between the LEDs and the rows' tilts (one tilt per
 // carrier, turning with its heading, when the rows say which carrier they were on).
 //
-// Each fitted constant gets its standard error, s^2 (J^T W J)^-1. The model error e_i
-// written into the map is the cross-validated relative error: the survey's readings in
-// contiguous blocks (`folds`; or one per recording, SurveyRow::recording), each block
-// predicted by a fit to the others, the RMS of those predictions' log residuals
-// (outliers excluded). The in-sample residual RMS would
-// understate it, most with many constants: a fit follows its own survey's noise.
+// Each fitted constant gets its standard error, s^2 (J^T W J)^-1. The model error written
+// into the map is cross-validated: the survey's readings in contiguous blocks (`folds`;
+// or one per recording, SurveyRow::recording), each block predicted by a fit to the
+// others, and those predictions' log residuals (outliers excluded) split into their
+// variance components (noise_model.hpp): each LED's own e_i, a gain common to the LEDs
+// and the receiver's tilt. The in-sample residuals would understate them, most with many
+// constants: a fit follows its own survey's noise.
 #include <Eigen/Core>
 #include <cstddef>
 #include <limits>
@@ -91,7 +92,10 @@ struct LedFit {
   Eigen::Vector2d position_xy = Eigen::Vector2d::Zero(), position_se = Eigen::Vector2d::Zero();
   Eigen::Vector2d axis_slope = Eigen::Vector2d::Zero(), axis_se = Eigen::Vector2d::Zero();  // (ax, ay): axis ~ (ax, ay, -1)
   double residual_rms = 0.0;  // in-sample RMS of the kept readings' log residuals
-  double model_error = 0.0;   // cross-validated relative error (Led::model_error)
+  // Cross-validated relative error of the LED's own (Led::model_error): its variance
+  // component beside the shared ones (Calibration::model_gain_error, model_tilt_error);
+  // the RMS of its held-out log residuals when those are not determined.
+  double model_error = 0.0;
 };
 
 struct Calibration {
@@ -104,6 +108,12 @@ struct Calibration {
   // survey (the message says which; the map keeps its order).
   double receiver_order = std::numeric_limits<double>::quiet_NaN();
   double receiver_order_se = std::numeric_limits<double>::quiet_NaN();
+  // The model error's shared components (noise_model.hpp), also in map.receiver: the
+  // relative sigma of a gain common to the LEDs and the sigma (slope) of the receiver's
+  // tilt; 0 when the survey did not determine them (model_error_message says why).
+  double model_gain_error = 0.0;
+  double model_tilt_error = 0.0;
+  std::string model_error_message;
   bool ok = false;             // every LED seen in the survey was fitted
   std::string message;
 };

@@ -18,6 +18,13 @@ struct ReceiverSpec {
   // Known orientation: [receiver] roll_deg / pitch_deg, n = Ry(pitch) Rx(roll) e_z
   // (roll_pitch_normal); level (+z) by default.
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  // The channel model's error shared by the LEDs (noise_model.hpp), measured by a
+  // calibration survey ([receiver] model_gain_error / model_tilt_error; 0: not given):
+  // the standard deviation of a gain common to all LEDs (relative: the receiver's own
+  // gain, the lamps' supply) and of the receiver's tilt about its normal (a slope: a cart
+  // on an uneven floor). Each LED's own part is Led::model_error.
+  double model_gain_error = 0.0;
+  double model_tilt_error = 0.0;
 };
 
 struct RoomMap {

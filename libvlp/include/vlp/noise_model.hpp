@@ -24,7 +24,9 @@
 //              unknown e starts at 0, not at a guess. An LED whose sigma_i
 //              Allan variance measured keeps it; without one sigma_i is estimated too.
 #include <Eigen/Core>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "vlp/alsq.hpp"
 #include "vlp/map.hpp"
@@ -88,6 +90,50 @@ class ModelErrorEstimator {
   double fixes_ = 0.0;
   bool prior_known_ = false;
 };
+
+// The model error's components from a calibration survey. Per survey row, z_i = ln P_i -
+// ln h_i at the known position: the relative error the channel model makes. Its parts
+// are not independent across the LEDs: a gain they share (the receiver's, the lamps'
+// supply) moves every z_i alike, and a tilt of the receiver moves them along its
+// Jacobian J (z_i ~ J_i t). Treated as independent, per LED, those parts make the far
+// LEDs (large incidence angles, where a tilt moves ln P most) look as trustworthy as
+// any, and their shared error biases the fix; measured apart, R is
+//   R = diag(sigma_i^2 + (e_i P_i)^2) + sigma_g^2 P P^T + sigma_t^2 (P J)(P J)^T
+// (P J: row i is P_i J_i), the last two terms what a fix with the common gain
+// (AlsqConfig::common_gain_sigma) and the tilt (estimate_tilt, tilt_prior_sigma) as
+// unknowns under zero-mean priors of those sigmas carries. The components are the
+// maximum-likelihood variance components of the rows' z ~ N(0, sigma_g^2 1 1^T +
+// sigma_t^2 J J^T + diag(e_i^2)), by Fisher scoring (the residuals' own variance
+// components, as in Foerstner 1979 and Koch 1999), each kept >= 0.
+struct ModelResidualRow {
+  Eigen::VectorXd z;               // per map LED; NaN: not seen, or an outlier
+  Eigen::Matrix<double, Eigen::Dynamic, 2> tilt_jacobian;  // d z_i / d(tx, ty), per map LED
+};
+
+struct ModelErrorComponents {
+  Eigen::VectorXd led;      // e_i per map LED; NaN where the rows do not determine it
+  double gain = 0.0;        // sigma_g, relative
+  double tilt = 0.0;        // sigma_t, slope
+  bool ok = false;          // converged from enough rows
+  int iterations = 0;
+  std::string message;
+};
+
+ModelErrorComponents estimate_model_error_components(const std::vector<ModelResidualRow>& rows,
+                                                     std::size_t n_leds);
+
+// The fix's settings for R with the model error of the map's calibration: its common
+// gain and tilt as unknowns under the map's model_gain_error and model_tilt_error (the
+// tilt estimated whenever the map measured its error, as level is itself a model with an
+// error; not in 3-D). Unchanged where the map gives none.
+AlsqConfig model_error_alsq(AlsqConfig alsq, const RoomMap& map);
+
+// Per map LED, the relative sigma the shared components add to an LED's reading at this
+// receiver position and normal, sqrt(sigma_g^2 + sigma_t^2 |J_i|^2): the diagonal of
+// their part of R, for an estimator that takes R as diagonal. NaN where the LED does
+// not reach the receiver.
+Eigen::VectorXd shared_model_error(const RoomMap& map, const Eigen::Vector3d& position_m,
+                                   const Eigen::Vector3d& normal);
 
 // e_i per map LED: the map's model_error, or default_model_error where it has none
 // (NaN when that is negative: unknown).
