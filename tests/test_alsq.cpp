@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <random>
 #include <vector>
 
@@ -856,4 +857,29 @@ TEST(SharedModelError, CommonGainSigmaIsValidated) {
   EXPECT_THROW(c.validate(), vlp::ConfigError);
   c.common_gain_sigma = 1.0;
   EXPECT_THROW(c.validate(), vlp::ConfigError);
+}
+
+// A receiver the map says is pitched (a known mount) and whose tilt is estimated: the
+// prior is about the map's tilt, so noiseless RSS at that tilt give it back exactly
+// (a prior about level pulled the fix several centimetres off).
+TEST(PositionSolver, TiltIsEstimatedAboutTheMapsKnownTilt) {
+  vlp::RoomMap map = vlp::paper_darkroom();
+  map.receiver.normal = vlp::roll_pitch_normal(0.0, 8.0 * std::numbers::pi / 180.0);
+  const Eigen::Vector2d slopes(map.receiver.normal.x() / map.receiver.normal.z(),
+                               map.receiver.normal.y() / map.receiver.normal.z());
+  vlp::AlsqConfig c;
+  c.estimate_tilt = true;
+  c.tilt_prior_sigma = 0.02;
+  const vlp::PositionSolver solver(map, c);
+  for (double x = 1.0; x < 4.5; x += 0.7)
+    for (double y = 1.0; y < 4.5; y += 0.7) {
+      const Eigen::Vector3d p = at_receiver(map, x, y);
+      Eigen::VectorXd z(5);
+      for (Eigen::Index i = 0; i < 5; ++i)
+        z[i] = vlp::rss(map.leds[static_cast<std::size_t>(i)], map.receiver.lambertian_order, p, map.receiver.normal);
+      const vlp::Fix f = solver.solve(z, Eigen::VectorXd::Constant(5, 0.01));
+      ASSERT_TRUE(f.ok()) << f.message;
+      EXPECT_LT((f.position_m.head<2>() - p.head<2>()).norm(), 1e-6) << x << ", " << y;
+      EXPECT_LT((f.tilt - slopes).norm(), 1e-6) << x << ", " << y;
+    }
 }

@@ -69,7 +69,8 @@ template <int D> using Normal = Eigen::Matrix<double, D, D>;
 
 // The measurement model over the LEDs in use; state [x, y] at the receiver height
 // (2-D, the receiver's normal known), [x, y, z], or [x, y, tx, ty] (2-D with the tilt
-// slopes of the normal, under a zero-mean prior of weight tilt_w). With gain_var > 0 a
+// slopes of the normal, under a prior of weight tilt_w about the map's normal: level, or
+// the roll and pitch the map gives). With gain_var > 0 a
 // gain common to all LEDs, exp(gamma) with gamma ~ N(0, gain_var), is a further unknown,
 // eliminated in closed form: its regressor is the measured RSS (dP/dgamma = P), so
 // R = W^-1 + gain_var P P^T and R^-1 follows by Sherman-Morrison. With
@@ -80,9 +81,11 @@ struct Problem {
   const std::vector<Obs>& obs;
   double receiver_order;
   double height_m;
-  Eigen::Vector3d normal;  // D = 2, 3
+  Eigen::Vector3d normal;  // D = 2, 3; D = 4: the tilt prior's mean
   double tilt_w = 0.0;     // D = 4: 1 / tilt_prior_sigma^2
   double gain_var = 0.0;   // common_gain_sigma^2; 0: no common gain
+
+  Eigen::Vector2d prior_tilt() const { return {normal.x() / normal.z(), normal.y() / normal.z()}; }
 
   Eigen::Vector3d point(const State<D>& s) const {
     if constexpr (D == 3) return s;
@@ -130,8 +133,9 @@ struct Problem {
     if constexpr (D == 4) {
       N(2, 2) += tilt_w;
       N(3, 3) += tilt_w;
-      g.template tail<2>() -= tilt_w * s.template tail<2>();
-      chi2 += tilt_w * s.template tail<2>().squaredNorm();
+      const Eigen::Vector2d d = s.template tail<2>() - prior_tilt();
+      g.template tail<2>() -= tilt_w * d;
+      chi2 += tilt_w * d.squaredNorm();
     }
     return true;
   }
@@ -226,6 +230,7 @@ class Refinement {
  public:
   Refinement(const Problem<D>& P, const Eigen::Vector3d& start, const AlsqConfig& c)
       : P_(P), c_(c), s_(start_state<D>(start)), lr_(c.initial_lr) {
+    if constexpr (D == 4) s_.template tail<2>() = P_.prior_tilt();
     failed_ = !P_.linearize(s_, N_, g_, chi2_);
     if (!failed_) mu_ = 1e-3 * N_.diagonal().maxCoeff();
   }

@@ -218,10 +218,8 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
         AlsqConfig row_alsq = alsq;
         row_alsq.estimate_tilt = false;
         known.emplace(row_map, row_alsq);
-        // The tilt is the accelerometer's here; the fix carries the common gain only.
-        AlsqConfig model_alsq = model_error_alsq(row_alsq, row_map);
-        model_alsq.estimate_tilt = false;
-        known_model.emplace(row_map, model_alsq);
+        // The model error's tilt, about the accelerometer's.
+        known_model.emplace(row_map, model_error_alsq(row_alsq, row_map));
       }
       const PositionSolver& fixer = known ? *known : solver;
       const PositionSolver& model_fixer = known_model ? *known_model : model_solver;

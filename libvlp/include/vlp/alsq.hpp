@@ -50,9 +50,10 @@ struct AlsqConfig {
   SolverKind solver = SolverKind::alsq;
   bool solve_height = false;    // 3-D mode: estimate z too (needs >= 4 LEDs)
   // Estimate the receiver's tilt with its position: state [x, y, tx, ty] with the normal
-  // n = (tx, ty, 1) / |.| and a zero-mean prior of tilt_prior_sigma on tx and ty (the
-  // tilt of one fix is poorly determined by a few LEDs; the prior keeps it near level
-  // unless the RSS say otherwise). Not with solve_height.
+  // n = (tx, ty, 1) / |.| and a prior of tilt_prior_sigma on tx and ty about the map's
+  // receiver normal (level, or its roll and pitch: the tilt of one fix is poorly
+  // determined by a few LEDs; the prior keeps it near the map's unless the RSS say
+  // otherwise). Not with solve_height.
   bool estimate_tilt = false;
   double tilt_prior_sigma = 0.05;  // slope, about 3 degrees
   // A gain common to all LEDs (the model error they share: noise_model.hpp), as a further

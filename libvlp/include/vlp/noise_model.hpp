@@ -101,10 +101,10 @@ class ModelErrorEstimator {
 //   R = diag(sigma_i^2 + (e_i P_i)^2) + sigma_g^2 P P^T + sigma_t^2 (P J)(P J)^T
 // (P J: row i is P_i J_i), the last two terms what a fix with the common gain
 // (AlsqConfig::common_gain_sigma) and the tilt (estimate_tilt, tilt_prior_sigma) as
-// unknowns under zero-mean priors of those sigmas carries. The components are the
-// maximum-likelihood variance components of the rows' z ~ N(0, sigma_g^2 1 1^T +
-// sigma_t^2 J J^T + diag(e_i^2)), by Fisher scoring (the residuals' own variance
-// components, as in Foerstner 1979 and Koch 1999), each kept >= 0.
+// unknowns under priors of those sigmas (about 1 and the map's normal) carries. The
+// components are the maximum-likelihood variance components of the rows'
+// z ~ N(0, sigma_g^2 1 1^T + sigma_t^2 J J^T + diag(e_i^2)), by Fisher scoring (the
+// residuals' own variance components, as in Foerstner 1979 and Koch 1999), each >= 0.
 struct ModelResidualRow {
   Eigen::VectorXd z;               // per map LED; NaN: not seen, or an outlier
   Eigen::Matrix<double, Eigen::Dynamic, 2> tilt_jacobian;  // d z_i / d(tx, ty), per map LED
