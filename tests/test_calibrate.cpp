@@ -393,12 +393,14 @@ TEST(Calibrate, SharedGainAndTiltAreMeasuredApartFromEachLedsOwn) {
   EXPECT_DOUBLE_EQ(cal.map.receiver.model_gain_error, cal.model_gain_error);
   EXPECT_DOUBLE_EQ(cal.map.receiver.model_tilt_error, cal.model_tilt_error);
   // With three shared unknowns per row of five readings, each LED's own part is weakly
-  // determined (0.007-0.016 on 800 rows); together they are the 1 %, and none takes up
-  // the shared parts.
+  // determined (0.007-0.016 on 800 rows); together they are the 1 %, none takes up the
+  // shared parts, and none falls to 0 (which would weight its LED without bound: the
+  // estimate is kept at least at its standard error; LED4 came out at 1e-4 before).
   double sum2 = 0.0;
   for (std::size_t i = 0; i < 5; ++i) {
     std::printf("%s: own model error %.4f (true 0.01)\n", cal.leds[i].id.c_str(), cal.leds[i].model_error);
     EXPECT_LT(cal.leds[i].model_error, 0.025) << cal.leds[i].id;
+    EXPECT_GT(cal.leds[i].model_error, 0.004) << cal.leds[i].id;
     sum2 += cal.leds[i].model_error * cal.leds[i].model_error;
   }
   EXPECT_NEAR(std::sqrt(sum2 / 5.0), 0.01, 0.004);

@@ -296,8 +296,18 @@ ModelErrorComponents estimate_model_error_components(const std::vector<ModelResi
   }
   out.gain = std::sqrt(theta[0]);
   out.tilt = std::sqrt(theta[1]);
+  // An LED's own part is weakly determined beside the shared ones (three unknowns of a
+  // row's few readings) and can come out at 0; a weight from an e_i below what the
+  // survey resolves would trust that LED without bound. So e_i^2 is at least its own
+  // standard error, from the inverse Fisher information.
+  Eigen::MatrixXd F = L.fisher;
+  F.diagonal().array() += 1e-12 * F.diagonal().maxCoeff();
+  const Eigen::MatrixXd C = F.ldlt().solve(Eigen::MatrixXd::Identity(F.rows(), F.cols()));
   for (Eigen::Index i = 0; i < n; ++i)
-    if (count[i] >= kMinReadings) out.led[i] = std::sqrt(theta[2 + i]);
+    if (count[i] >= kMinReadings) {
+      const double se = C(2 + i, 2 + i) > 0.0 ? std::sqrt(C(2 + i, 2 + i)) : 0.0;
+      out.led[i] = std::sqrt(std::max(theta[2 + i], se));
+    }
   out.ok = true;
   out.message = "from " + std::to_string(used.size()) + " rows in " + std::to_string(out.iterations) + " iterations";
   return out;
