@@ -626,3 +626,28 @@ TEST(Imm, ConstrainedPositionIsInsideTheWallsExactly) {
   ASSERT_GT(moved, 100);
   EXPECT_EQ(outside, 0);
 }
+
+// The model error the LEDs share (the map's model_gain_error, model_tilt_error) is in
+// the EKF's R of every frame: at the fix, and at the track where the fix has no position
+// (two LEDs), where the blocked field run left it out before.
+TEST(Tracker, SharedModelErrorIsInTheEkfsRWithOrWithoutAFix) {
+  vlp::RoomMap map = vlp::paper_darkroom();
+  for (auto& led : map.leds) led.model_error = 0.01;
+  map.receiver.model_gain_error = 0.05;
+  map.receiver.model_tilt_error = 0.03;
+  vlp::Tracker tracker(map, vlp::TrackerConfig{});
+  std::mt19937_64 rng(21);
+  const Eigen::Vector2d truth{3.0, 2.0};
+  const auto own = [&](const Eigen::VectorXd& rss, Eigen::Index i) { return 0.01 * rss[i]; };
+  vlp::TrackerOutput out;
+  for (int k = 0; k < 10; ++k) out = tracker.step(0.1 * k, noisy_rss(map, truth, rng));
+  ASSERT_TRUE(out.fix.ok()) << out.fix.message;
+  Eigen::VectorXd rss = noisy_rss(map, truth, rng);
+  out = tracker.step(1.0, rss);
+  for (Eigen::Index i = 0; i < 5; ++i) EXPECT_GT(out.sigma[i], 4.0 * own(rss, i)) << i;  // 5 % of the gain alone
+  rss[1] = rss[3] = rss[4] = kNaN;
+  out = tracker.step(1.1, rss);
+  ASSERT_FALSE(out.fix.has_position());
+  ASSERT_EQ(out.step.leds_used, 2);
+  for (const Eigen::Index i : {0, 2}) EXPECT_GT(out.sigma[i], 4.0 * own(rss, i)) << i;
+}

@@ -108,10 +108,15 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   const Fix& fix = out.fix;
   ekf_sigma = fix_sigma;
   // The EKF takes R as diagonal: each LED's reading gets the shared components' share of
-  // its variance at the fix (noise_model.hpp), beside its own.
-  if (!paper && fix_sigma.size() == n && fix.has_position()) {
-    const Eigen::VectorXd shared = shared_model_error(map(), fix.position_m,
-        fix.tilt.allFinite() ? slope_normal(fix.tilt.x(), fix.tilt.y()) : map().receiver.normal);
+  // its variance (noise_model.hpp) beside its own, at the fix or else at the track. They
+  // vary from survey row to row, faster than the EKF's own tilt and gain states follow.
+  const bool where = fix.has_position() || filter_.initialized();
+  if (!paper && fix_sigma.size() == n && where) {
+    const Eigen::Vector3d at = fix.has_position() ? fix.position_m
+                                                  : Eigen::Vector3d(filter_.x_m(), filter_.y_m(), map().receiver.height_m);
+    const Eigen::Vector2d tilt = fix.has_position() ? fix.tilt : filter_.tilt();
+    const Eigen::VectorXd shared = shared_model_error(map(), at,
+        tilt.allFinite() ? slope_normal(tilt.x(), tilt.y()) : map().receiver.normal);
     for (Eigen::Index i = 0; i < n; ++i)
       if (std::isfinite(shared[i]) && std::isfinite(fix_sigma[i]))
         ekf_sigma[i] = std::hypot(fix_sigma[i], shared[i] * rss[i]);

@@ -111,7 +111,10 @@ struct ModelResidualRow {
 };
 
 struct ModelErrorComponents {
-  Eigen::VectorXd led;      // e_i per map LED; NaN where the rows do not determine it
+  // e_i per map LED, e_i^2 at least its standard error (beside the shared parts it is
+  // weakly determined, and 0 would weight the LED without bound); NaN where the rows do
+  // not determine it.
+  Eigen::VectorXd led;
   double gain = 0.0;        // sigma_g, relative
   double tilt = 0.0;        // sigma_t, slope
   bool ok = false;          // converged from enough rows
