@@ -424,3 +424,33 @@ TEST(ModelErrorComponents, TooFewRowsSayWhy) {
   vlp::ModelResidualRow wrong{Eigen::VectorXd::Zero(3), Eigen::Matrix<double, Eigen::Dynamic, 2>::Zero(3, 2)};
   EXPECT_FALSE(vlp::estimate_model_error_components(std::vector<vlp::ModelResidualRow>(50, wrong), 5).ok);
 }
+
+// Rows that cannot separate the parts (one reading each), or whose errors are no model's
+// (a factor e^2 either way): the components come out in range, or not at all, never as
+// values a map cannot hold.
+TEST(ModelErrorComponents, UndeterminedOrWildRowsGiveNoComponentsOutOfRange) {
+  std::mt19937_64 rng(12);
+  std::normal_distribution<double> n01;
+  for (const double scale : {0.05, 2.0}) {
+    for (const bool single : {true, false}) {
+      std::vector<vlp::ModelResidualRow> rows;
+      for (int k = 0; k < 200; ++k) {
+        vlp::ModelResidualRow r{Eigen::VectorXd::Constant(5, std::nan("")),
+                                Eigen::Matrix<double, Eigen::Dynamic, 2>::Constant(5, 2, 0.3)};
+        for (Eigen::Index i = 0; i < 5; ++i)
+          if (!single || i == k % 5) r.z[i] = scale * n01(rng);
+        rows.push_back(r);
+      }
+      const vlp::ModelErrorComponents c = vlp::estimate_model_error_components(rows, 5);
+      std::printf("scale %.2f, %s: ok %d gain %.3f tilt %.3f; %s\n", scale, single ? "one reading a row" : "five",
+                  c.ok, c.gain, c.tilt, c.message.c_str());
+      if (!c.ok) {
+        EXPECT_FALSE(c.message.empty());
+        continue;
+      }
+      EXPECT_TRUE(c.gain >= 0.0 && c.gain < 1.0);
+      EXPECT_TRUE(c.tilt >= 0.0 && c.tilt < 1.0);
+      for (const double e : c.led) EXPECT_TRUE(std::isnan(e) || (e > 0.0 && e < 1.0)) << e;
+    }
+  }
+}

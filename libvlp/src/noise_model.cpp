@@ -294,6 +294,13 @@ ModelErrorComponents estimate_model_error_components(const std::vector<ModelResi
     out.message = "the model error's components did not converge";
     return out;
   }
+  // A relative error of 100 % or a slope of 1 (45 degrees) is no channel model's error:
+  // rows that say so do not determine the components.
+  if (!(theta[0] < 1.0 && theta[1] < 1.0)) {
+    out.message = "the survey does not determine the model error's components (common gain " +
+                  std::to_string(std::sqrt(theta[0])) + ", tilt slope " + std::to_string(std::sqrt(theta[1])) + ")";
+    return out;
+  }
   out.gain = std::sqrt(theta[0]);
   out.tilt = std::sqrt(theta[1]);
   // An LED's own part is weakly determined beside the shared ones (three unknowns of a
@@ -306,7 +313,8 @@ ModelErrorComponents estimate_model_error_components(const std::vector<ModelResi
   for (Eigen::Index i = 0; i < n; ++i)
     if (count[i] >= kMinReadings) {
       const double se = C(2 + i, 2 + i) > 0.0 ? std::sqrt(C(2 + i, 2 + i)) : 0.0;
-      out.led[i] = std::sqrt(std::max(theta[2 + i], se));
+      const double e = std::sqrt(std::max(theta[2 + i], se));
+      if (e < 1.0) out.led[i] = e;
     }
   out.ok = true;
   out.message = "from " + std::to_string(used.size()) + " rows in " + std::to_string(out.iterations) + " iterations";
