@@ -70,10 +70,10 @@ template <int D> using Normal = Eigen::Matrix<double, D, D>;
 // The measurement model over the LEDs in use; state [x, y] at the receiver height
 // (2-D, the receiver's normal known), [x, y, z], or [x, y, tx, ty] (2-D with the tilt
 // slopes of the normal, under a prior of weight tilt_w about the map's normal: level, or
-// the roll and pitch the map gives). With gain_var > 0 a
-// gain common to all LEDs, exp(gamma) with gamma ~ N(0, gain_var), is a further unknown,
-// eliminated in closed form: its regressor is the measured RSS (dP/dgamma = P), so
-// R = W^-1 + gain_var P P^T and R^-1 follows by Sherman-Morrison. With
+// the roll and pitch the map gives). With gain_var > 0 a gain common to all LEDs,
+// exp(gamma) with gamma ~ N(0, gain_var), is a further unknown, eliminated in closed
+// form: its regressor is the measured RSS (dP/dgamma = P), so R = W^-1 + gain_var P P^T
+// and R^-1 follows by Sherman-Morrison. With
 // u = sum w P h, s = sum w P^2, a = sum w P dz and q = s + 1 / gain_var:
 // N = sum w h h^T - u u^T / q, g = sum w h dz - u a / q, chi2 = sum w dz^2 - a^2 / q.
 template <int D>
@@ -120,9 +120,11 @@ struct Problem {
       N.noalias() += (o.w * h) * h.transpose();
       g.noalias() += (o.w * dz) * h;
       chi2 += o.w * dz * dz;
-      u.noalias() += (o.w * o.rss) * h;
-      s_gain += o.w * o.rss * o.rss;
-      a_gain += o.w * o.rss * dz;
+      if (gain_var > 0.0) {
+        u.noalias() += (o.w * o.rss) * h;
+        s_gain += o.w * o.rss * o.rss;
+        a_gain += o.w * o.rss * dz;
+      }
     }
     if (gain_var > 0.0) {
       const double q = s_gain + 1.0 / gain_var;
