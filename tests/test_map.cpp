@@ -478,10 +478,6 @@ TEST(MapFrameId, RejectsWhatTf2Rejects) {
   expect_error(with_line(5, "frame_id = \"my map\""), 5, "room.frame_id", "got 'my map'");
 }
 
-}  // namespace
-
-namespace {
-
 // The model error's shared components in [receiver] (line 9 is the empty line after it).
 TEST(MapParse, SharedModelErrorIsReadAndWrittenBack) {
   const vlp::RoomMap none = vlp::parse_map(kBase, kFile);

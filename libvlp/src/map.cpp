@@ -6,7 +6,7 @@
 #include <numbers>
 #include <sstream>
 #include <string>
-#include <tuple>
+#include <utility>
 #include <toml++/toml.h>
 
 namespace vlp {
@@ -203,14 +203,14 @@ RoomMap parse_map(std::string_view toml_text, std::string_view source_name,
   const double roll_deg = rd.optional_angle(receiver, "roll_deg", "receiver.roll_deg");
   const double pitch_deg = rd.optional_angle(receiver, "pitch_deg", "receiver.pitch_deg");
   map.receiver.normal = roll_pitch_normal(roll_deg * kDegree, pitch_deg * kDegree);
-  for (const auto& [name, value, limit] : {std::tuple{"model_gain_error", &map.receiver.model_gain_error, 1.0},
-                                           std::tuple{"model_tilt_error", &map.receiver.model_tilt_error, 1.0}}) {
+  for (const auto& [name, value] : {std::pair{"model_gain_error", &map.receiver.model_gain_error},
+                                    std::pair{"model_tilt_error", &map.receiver.model_tilt_error}}) {
     const toml::node* e = receiver.get(name);
     if (!e) continue;
     const std::string key = std::string("receiver.") + name;
     *value = rd.number(*e, key);
-    if (!(*value >= 0.0 && *value < limit))
-      rd.fail(*e, key, "must be in [0, " + fmt(limit) + ") (a standard deviation), got " + fmt(*value));
+    if (!(*value >= 0.0 && *value < 1.0))
+      rd.fail(*e, key, "must be in [0, 1) (a standard deviation), got " + fmt(*value));
   }
 
   const toml::node& led_node = rd.require(doc, "led", "led");
