@@ -111,7 +111,8 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   // its variance (noise_model.hpp) beside its own, at the fix or else at the track. They
   // vary from survey row to row, faster than the EKF's own tilt and gain states follow.
   const bool where = fix.has_position() || filter_.initialized();
-  if (!paper && fix_sigma.size() == n && where) {
+  const bool shared_error = map().receiver.model_gain_error > 0.0 || map().receiver.model_tilt_error > 0.0;
+  if (!paper && shared_error && fix_sigma.size() == n && where) {
     const Eigen::Vector3d at = fix.has_position() ? fix.position_m
                                                   : Eigen::Vector3d(filter_.x_m(), filter_.y_m(), map().receiver.height_m);
     const Eigen::Vector2d tilt = fix.has_position() ? fix.tilt : filter_.tilt();
