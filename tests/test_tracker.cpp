@@ -651,3 +651,35 @@ TEST(Tracker, SharedModelErrorIsInTheEkfsRWithOrWithoutAFix) {
   ASSERT_EQ(out.step.leds_used, 2);
   for (const Eigen::Index i : {0, 2}) EXPECT_GT(out.sigma[i], 4.0 * own(rss, i)) << i;
 }
+
+// Issue 6: on a map whose constants are off, the first fixes can converge near the
+// truth yet fail the residual test (inconsistent: no position to start the track from).
+// The track then starts from the whole room; its first update must start from where that
+// fix converged too, not from the room's centre alone, whose basin of the misfit may lie
+// metres off. Such a start is never ok; nor is it far from the truth more often than the
+// fix (before: 14 of 33 more than 0.5 m off, against the fixes' 10; now 6).
+TEST(Tracker, FirstTrackStartsWhereAnInconsistentFixConverged) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  int tried = 0, track_far = 0, fix_far = 0;
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> u(0.3, 4.7);
+  for (int trial = 0; trial < 40; ++trial) {
+    const Eigen::Vector2d truth{u(rng), u(rng)};
+    Eigen::VectorXd m = noisy_rss(map, truth, rng);
+    m[0] *= 1.4;  // two lamps brighter than mapped: readings above the model are not dropped
+    m[3] *= 1.3;
+    vlp::Tracker tracker(map, paper_config());
+    for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+    const vlp::TrackerOutput out = tracker.step(0.0, m);
+    if (out.fix.status != vlp::FixStatus::inconsistent || !out.fix.position_m.allFinite()) continue;
+    ++tried;
+    ASSERT_TRUE(out.have_track);
+    EXPECT_NE(out.step.status, vlp::TrackStatus::ok);
+    track_far += (out.position_m - truth).norm() > 0.5;
+    fix_far += (out.fix.position_m.head<2>() - truth).norm() > 0.5;
+  }
+  std::printf("%d inconsistent first fixes, %d of them more than 0.5 m off; the track's start %d\n", tried, fix_far,
+              track_far);
+  EXPECT_GE(tried, 10);
+  EXPECT_LE(track_far, fix_far);
+}

@@ -205,7 +205,12 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
       room.covariance(0, 0) = map().size_m.x() * map().size_m.x() / 12.0;
       room.covariance(1, 1) = map().size_m.y() * map().size_m.y() / 12.0;
       filter_.initialize(room, t_s);
-      out.step = filter_.update(t_s, rss_ekf, ekf_sigma);
+      // A fix that converged but failed the residual test still marks the basin to start
+      // the iterations from (from the room's centre they can fall into another one).
+      const std::optional<Eigen::Vector2d> near =
+          fix.position_m.head<2>().allFinite() ? std::optional<Eigen::Vector2d>(fix.position_m.head<2>())
+                                               : std::nullopt;
+      out.step = filter_.update(t_s, rss_ekf, ekf_sigma, near);
       if (out.step.status == TrackStatus::ok) out.step.status = TrackStatus::degraded;
       out.step.message = "no fix yet: started from the whole room; " + out.step.message;
     } else {
