@@ -125,7 +125,24 @@ for one in VLP_2022123_171728.txt VLP_2022123_171955.txt VLP_2022123_185802.txt;
   "$vlp" eval field "$data" --calibrate-on "$one" --json >"$work/on-$one.json" 2>/dev/null
   check "calibrated on $one alone: model-error R no worse than equal weights on the other runs" \
     "jq -e 'all(.runs[] | select(.calibrated_on != \"\"); .model_error.mean_m <= .equal.mean_m)' $work/on-$one.json >/dev/null"
+  # The run calibrated on nothing is positioned on the nominal map, whose model_error
+  # (0.1) says how far its constants are trusted. Without it the online estimate started
+  # at 0 and stayed low: on the tilted run 3 tracker outputs were ok > 0.5 m off, the
+  # truth inside the tracker's 95 % ellipse in 20 % of the rows, and the model-error
+  # fixes were worse than equal weights on all three runs.
+  check "$one on the nominal map: nothing ok > 0.5 m off, the truth in the 95 % ellipse in 90 % of the rows" \
+    "jq -e '.runs[] | select(.calibrated_on == \"\") | .track.ok_far == 0 and .model_error.ok_far == 0 and
+       .track.inside_95 >= 0.9 and .model_error.inside_95 >= 0.9' $work/on-$one.json >/dev/null"
+  check "$one on the nominal map: model-error R no worse than equal weights" \
+    "jq -e '.runs[] | select(.calibrated_on == \"\") | .model_error.mean_m <= .equal.mean_m' $work/on-$one.json >/dev/null"
 done
+# The same for a user who tracks the tilted run on the nominal map.
+paste <(cut -f1,5-9 "$data/VLP_2022123_171955.txt") <(cut -f2-3 "$data/ground_truth_2022123_171955.txt") |
+  { printf 't\tLED1\tLED2\tLED3\tLED4\tLED5\ttrue_x_m\ttrue_y_m\n'; cat; } >"$work/171955.tsv"
+"$vlp" track --map "$data/room.toml" --tilt estimate --json "$work/171955.tsv" >"$work/nominal.json" 2>/dev/null
+check "vlp track on the nominal map: every row, nothing ok > 0.5 m off" \
+  "jq -e -s 'length == 60 and all(.error_m | type == \"number\") and all(.status != \"ok\" or .error_m <= 0.5)' \
+     $work/nominal.json >/dev/null"
 check "the calibrated map's shared model error: a common gain and a tilt, in the JSON and the map" \
   "jq -e '.model_gain_error > 0 and .model_tilt_error > 0' $work/two.json >/dev/null &&
    grep -A6 '^\[receiver\]' $work/two.toml | grep -q '^model_gain_error = ' &&

@@ -38,27 +38,31 @@ id = "LED1"
 position_m = [1.342, 0.351, 2.832]
 lambertian_order = 0.7
 gain = 260.3664
+model_error = 0.1
 [[led]]
 id = "LED2"
 position_m = [1.150, 3.560, 2.841]
 lambertian_order = 0.9
 gain = 292.3724
+model_error = 0.1
 [[led]]
 id = "LED3"
 position_m = [3.305, 1.711, 2.840]
 lambertian_order = 0.9
 gain = 203.2128
+model_error = 0.1
 [[led]]
 id = "LED4"
 position_m = [6.249, 3.500, 2.833]
 lambertian_order = 1.0
 gain = 247.6656
+model_error = 0.1
 [[led]]
 id = "LED5"
 position_m = [5.972, 0.352, 2.839]
 lambertian_order = 1.0
 gain = 229.1224
-)";
+model_error = 0.1)";
 
 // Whitespace-separated numbers per line; blank and # lines skipped.
 std::vector<std::vector<double>> read_table(const fs::path& p) {
