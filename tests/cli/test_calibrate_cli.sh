@@ -128,7 +128,7 @@ for one in VLP_2022123_171728.txt VLP_2022123_171955.txt VLP_2022123_185802.txt;
   # The run calibrated on nothing is positioned on the nominal map, whose model_error
   # (0.1) says how far its constants are trusted. Without it the online estimate started
   # at 0 and stayed low: on the tilted run 3 tracker outputs were ok > 0.5 m off, the
-  # truth inside the tracker's 95 % ellipse in 20 % of the rows, and the model-error
+  # truth inside the tracker's 95 % ellipse in 15 % of the rows, and the model-error
   # fixes were worse than equal weights on all three runs.
   check "$one on the nominal map: nothing ok > 0.5 m off, the truth in the 95 % ellipse in 90 % of the rows" \
     "jq -e '.runs[] | select(.calibrated_on == \"\") | .track.ok_far == 0 and .model_error.ok_far == 0 and

@@ -62,7 +62,8 @@ id = "LED5"
 position_m = [5.972, 0.352, 2.839]
 lambertian_order = 1.0
 gain = 229.1224
-model_error = 0.1)";
+model_error = 0.1
+)";
 
 // Whitespace-separated numbers per line; blank and # lines skipped.
 std::vector<std::vector<double>> read_table(const fs::path& p) {
