@@ -683,3 +683,44 @@ TEST(Tracker, FirstTrackStartsWhereAnInconsistentFixConverged) {
   EXPECT_GE(tried, 10);
   EXPECT_LE(track_far, fix_far);
 }
+
+// Three of the five lamps shadowed at once: the fix finds the readings fit no position
+// (inconsistent, outside_room) and the gate, at a 1 s step, lets some of the shadowed
+// ones into the update. Such an update is degraded, never ok. On the blocked field run
+// (rows 58-59) the track then moved 1.4 m and said ok.
+TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  int fits_nowhere = 0, ok = 0, ok_far = 0;
+  int shadowed = 0, shadowed_ok_far = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    vlp::TrackerConfig cfg;
+    cfg.ekf.estimate_tilt = seed % 2 == 0;
+    vlp::Tracker tracker(map, cfg);
+    for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+    std::mt19937_64 rng(seed);
+    for (int k = 0; k <= 4 * static_cast<int>(kSmoothWalkLength); ++k) {
+      const double t = k;
+      const Eigen::Vector2d truth = smooth_walk(std::fmod(t, kSmoothWalkLength));
+      Eigen::VectorXd m = noisy_rss(map, truth, rng);
+      if (k % 4 == 3)  // three lamps of consecutive index, shadowed to a fifth and less
+        for (int j = 0; j < 3; ++j) m[(k / 4 + j) % 5] *= 0.2 - 0.05 * j;
+      const vlp::TrackerOutput out = tracker.step(t, m);
+      if (k % 4 == 3) {
+        ++shadowed;
+        shadowed_ok_far += out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
+      }
+      const vlp::FixStatus f = out.fix.status;
+      if (f != vlp::FixStatus::inconsistent && f != vlp::FixStatus::outside_room &&
+          f != vlp::FixStatus::no_convergence)
+        continue;
+      ++fits_nowhere;
+      if (out.step.status != vlp::TrackStatus::ok) continue;
+      ++ok;
+      ok_far += (out.position_m - truth).norm() > 0.5;
+    }
+  }
+  std::printf("%d frames whose fix fits nowhere: the track ok on %d, %d of them more than 0.5 m off; "
+              "%d shadowed frames, %d ok more than 0.5 m off\n", fits_nowhere, ok, ok_far, shadowed, shadowed_ok_far);
+  ASSERT_GE(fits_nowhere, 20);
+  EXPECT_EQ(ok, 0);
+}

@@ -24,6 +24,11 @@ void TrackerConfig::validate() const {
 
 namespace {
 
+// A fix that failed on the readings themselves, not for want of LEDs.
+bool fits_nowhere(FixStatus s) {
+  return s == FixStatus::inconsistent || s == FixStatus::outside_room || s == FixStatus::no_convergence;
+}
+
 TrackerConfig checked(TrackerConfig c) {
   c.validate();
   // One tilt setting for both estimators, and one prior: the fix's is the EKF's
@@ -266,6 +271,11 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   } else if (st.status == TrackStatus::ok && (disagree || nis_high)) {
     st.status = TrackStatus::degraded;
     st.message = disagree ? "track and fix disagree" : "innovations beyond their bound";
+  } else if (st.status == TrackStatus::ok && fits_nowhere(fix.status)) {
+    // The readings fit no position (three of five lamps shadowed): the update from 3 or
+    // more of them that the gate let through is bent the same way.
+    st.status = TrackStatus::degraded;
+    st.message = "the frame's fix is " + std::string(to_string(fix.status)) + ": the update is not confirmed";
   } else if (st.status == TrackStatus::ok && scaleless && static_cast<double>(factor_count_) < config_.noise.warmup_fixes) {
     // R's scale rests on a few fixes' variance factor: a chi-square sample of a few
     // degrees of freedom can be a tenth of the truth, and so can P.

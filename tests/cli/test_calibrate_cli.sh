@@ -143,6 +143,15 @@ paste <(cut -f1,5-9 "$data/VLP_2022123_171955.txt") <(cut -f2-3 "$data/ground_tr
 check "vlp track on the nominal map: every row, nothing ok > 0.5 m off" \
   "jq -e -s 'length == 60 and all(.error_m | type == \"number\") and all(.status != \"ok\" or .error_m <= 0.5)' \
      $work/nominal.json >/dev/null"
+# And the blocked run, level, at vlp track's defaults. At rows 58-59 three of the five
+# lamps are shadowed: the fix finds no position inside the room, and the track, moved
+# 1.4 m by the shadowed LEDs the gate let through, said ok.
+paste <(cut -f1,5-9 "$data/VLP_2022123_171728.txt") <(cut -f2-3 "$data/ground_truth_2022123_171728.txt") |
+  { printf 't\tLED1\tLED2\tLED3\tLED4\tLED5\ttrue_x_m\ttrue_y_m\n'; cat; } >"$work/171728.tsv"
+"$vlp" track --map "$data/room.toml" --json "$work/171728.tsv" >"$work/blocked.json" 2>/dev/null
+check "vlp track on the nominal map, the blocked run: every row, nothing ok > 0.5 m off" \
+  "jq -e -s 'length == 60 and all(.error_m | type == \"number\") and all(.status != \"ok\" or .error_m <= 0.5)' \
+     $work/blocked.json >/dev/null"
 check "the calibrated map's shared model error: a common gain and a tilt, in the JSON and the map" \
   "jq -e '.model_gain_error > 0 and .model_tilt_error > 0' $work/two.json >/dev/null &&
    grep -A6 '^\[receiver\]' $work/two.toml | grep -q '^model_gain_error = ' &&
