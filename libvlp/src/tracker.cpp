@@ -24,7 +24,7 @@ void TrackerConfig::validate() const {
 
 namespace {
 
-// A fix that failed on the readings themselves, not for want of LEDs.
+// A fix that found no position the readings fit (not one short of LEDs).
 bool fits_nowhere(FixStatus s) {
   return s == FixStatus::inconsistent || s == FixStatus::outside_room || s == FixStatus::no_convergence;
 }

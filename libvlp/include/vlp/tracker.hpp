@@ -10,8 +10,8 @@
 // every LED, or the normalised innovation squared exceeded its chi-square bound, or the
 // track and an ok fix disagreed beyond their joint covariance (the same test each
 // frame or any of them). Until it is re-initialised
-// such a step is degraded, never ok. So is an update on a frame whose fix failed on the
-// readings themselves (inconsistent, outside_room, no_convergence): they fit no position.
+// such a step is degraded, never ok. So is an update on a frame whose fix found no
+// position the readings fit (inconsistent, outside_room, no_convergence).
 //
 // Noise bookkeeping: per-row sigmas (a CSV's sigma_<led> columns) win over the Allan
 // estimates (set_noise_sigma); an LED without an estimate while others have one gets the
