@@ -109,6 +109,9 @@ check "--rows: an ambiguous fix more than 0.5 m off says why" \
 # --rows: one line per row of every run, the same errors as the summary.
 check "--rows: a header and a line for every row" \
   "[[ \$(head -1 $work/rows.csv | cut -d, -f1-5) == run,t_s,true_x_m,true_y_m,track_status && \$(( \$(wc -l <$work/rows.csv) - 1 )) -eq \$(jq '.all.track.rows' $work/field.json) ]]"
+check "--rows: every degraded tracker row says why, in the last column" \
+  "[[ \$(head -1 $work/rows.csv | awk -F, '{ print \$NF }') == track_message ]] &&
+   awk -F, 'NR > 1 && \$5 == \"degraded\" { n++; if (\$NF == \"\") bad++ } END { exit !(n > 0 && bad == 0) }' $work/rows.csv"
 check "--rows: its tracker errors give the summary's mean" \
   "awk -F, -v m=\$(jq '.all.track.mean_m' $work/field.json) 'NR > 1 { s += \$10; n++ } END { exit !(n > 0 && (s / n - m) ^ 2 < 1e-12) }' $work/rows.csv"
 # Issue 6: weighting by R with the model error is never worse than equal weights. It

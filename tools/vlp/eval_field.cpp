@@ -326,12 +326,13 @@ void print_block(const char* title, const FieldErrors& ref, const FieldErrors& e
 }
 
 // One line per row: the truth, the tracker (status, position, its standard deviations,
-// tilt, the LEDs it rejected) and the frame's fix, for plots and for looking into a run.
+// tilt, the LEDs it rejected, why it is not ok) and the frame's fix, for plots and for
+// looking into a run.
 void write_rows(const std::string& path, const RoomMap& map, const std::vector<FieldRun>& runs, const FieldStudy& st) {
   std::ofstream out(path);
   if (!out) throw std::runtime_error(path + ": cannot open for writing");
   out << "run,t_s,true_x_m,true_y_m,track_status,track_x_m,track_y_m,track_sd_x_m,track_sd_y_m,track_error_m,"
-         "tilt_x,tilt_y,fix_status,fix_x_m,fix_y_m,fix_error_m,rejected,flagged,fix_message\n";
+         "tilt_x,tilt_y,fix_status,fix_x_m,fix_y_m,fix_error_m,rejected,flagged,fix_message,track_message\n";
   out.precision(10);
   const auto quoted = [](const std::string& v) {  // RFC 4180, for a file name with a comma or quote
     if (v.find_first_of(",\"\r\n") == std::string::npos) return v;
@@ -362,7 +363,7 @@ void write_rows(const std::string& path, const RoomMap& map, const std::vector<F
           << leds([&](std::size_t i) {
                return r < run.flagged.size() && i < run.flagged[r].size() && run.flagged[r][i];
              })
-          << ',' << quoted(o.fix.message) << '\n';
+          << ',' << quoted(o.fix.message) << ',' << quoted(o.step.message) << '\n';
     }
   }
   if (!out.flush()) throw std::runtime_error(path + ": write failed");
