@@ -17,7 +17,7 @@ namespace {
 // Errors of one estimator over one run, kept raw so that the runs can be pooled.
 struct Tally {
   std::vector<double> errors;
-  std::size_t rows = 0, outside = 0, ok_far = 0, with_cov = 0, inside = 0;
+  std::size_t rows = 0, outside = 0, ok_count = 0, ok_far = 0, with_cov = 0, inside = 0;
 
   void add(bool positioned, const Eigen::Vector2d& p, const Eigen::Matrix2d& cov, bool ok,
            const Eigen::Vector2d& truth, const RoomMap& map, double ok_error_m) {
@@ -26,6 +26,7 @@ struct Tally {
     const double e = (p - truth).norm();
     errors.push_back(e);
     if (p.x() < 0.0 || p.y() < 0.0 || p.x() > map.size_m.x() || p.y() > map.size_m.y()) ++outside;
+    ok_count += ok;
     if (ok && e > ok_error_m) ++ok_far;
     const Eigen::LDLT<Eigen::Matrix2d> ldlt(cov);
     if (cov.allFinite() && ldlt.info() == Eigen::Success && ldlt.isPositive() && cov.trace() > 0.0) {
@@ -38,6 +39,7 @@ struct Tally {
     errors.insert(errors.end(), o.errors.begin(), o.errors.end());
     rows += o.rows;
     outside += o.outside;
+    ok_count += o.ok_count;
     ok_far += o.ok_far;
     with_cov += o.with_cov;
     inside += o.inside;
@@ -47,6 +49,7 @@ struct Tally {
     s.rows = rows;
     s.positioned = errors.size();
     s.outside_room = outside;
+    s.ok = ok_count;
     s.ok_far = ok_far;
     if (!errors.empty()) {
       std::vector<double> v = errors;

@@ -297,24 +297,29 @@ std::string receiver_note(const FieldRunResult& r) {
   return buf;
 }
 
-nlohmann::json to_json(const FieldErrors& e) {
+// statuses: the estimator reports one per row (the authors' solution does not).
+nlohmann::json to_json(const FieldErrors& e, bool statuses = true) {
   return {{"rows", e.rows}, {"without_position", e.rows - e.positioned}, {"mean_m", e.mean_m}, {"rms_m", e.rms_m},
-          {"p90_m", e.p90_m}, {"max_m", e.max_m}, {"outside_room", e.outside_room}, {"ok_far", e.ok_far},
-          {"inside_95", e.inside_95}};
+          {"p90_m", e.p90_m}, {"max_m", e.max_m}, {"outside_room", e.outside_room},
+          {"ok", statuses ? nlohmann::json(e.ok) : nlohmann::json()}, {"ok_far", e.ok_far}, {"inside_95", e.inside_95}};
 }
 
-void print_row(const char* name, const FieldErrors& e) {
-  std::printf("  %-32s %6.3f %6.3f %6.3f %6.3f %7zu %7zu %6zu", name, e.mean_m, e.rms_m, e.p90_m, e.max_m,
-              e.rows - e.positioned, e.outside_room, e.ok_far);
+void print_row(const char* name, const FieldErrors& e, bool statuses = true) {
+  std::printf("  %-32s %6.3f %6.3f %6.3f %6.3f %7zu %7zu", name, e.mean_m, e.rms_m, e.p90_m, e.max_m,
+              e.rows - e.positioned, e.outside_room);
+  if (statuses)
+    std::printf(" %4zu %6zu", e.ok, e.ok_far);
+  else
+    std::printf(" %4s %6s", "-", "-");
   if (std::isfinite(e.inside_95)) std::printf(" %8.0f%%", 100.0 * e.inside_95);
   std::printf("\n");
 }
 
 void print_block(const char* title, const FieldErrors& ref, const FieldErrors& eq, const FieldErrors& al,
                  const FieldErrors& mo, const FieldErrors& tr, const BlockageScore& b) {
-  std::printf("%s\n  %-32s %6s %6s %6s %6s %7s %7s %6s %9s\n", title, "estimator", "mean", "rms", "p90", "max",
-              "no_pos", "outside", "ok>0.5", "in_95%ell");
-  print_row("authors' own solution", ref);
+  std::printf("%s\n  %-32s %6s %6s %6s %6s %7s %7s %4s %6s %9s\n", title, "estimator", "mean", "rms", "p90", "max",
+              "no_pos", "outside", "ok", "ok>0.5", "in_95%ell");
+  print_row("authors' own solution", ref, false);
   print_row("ALSQ, equal weights (Eq. 15)", eq);
   print_row("ALSQ, R = diag(s^2 Allan) (Eq.22)", al);
   print_row("ALSQ, R with the model error", mo);
@@ -417,12 +422,12 @@ int run_field(const FieldOptions& o) {
       jr.push_back({{"run", r.name}, {"description", r.description}, {"calibrated_on", r.calibrated_on},
                     {"static_rows", r.static_rows}, {"gyro", r.gyro}, {"accel", r.accel},
                     {"mount_tilt_deg", mount_deg(r)}, {"receiver_order", receiver_order(r)},
-                    {"authors", to_json(r.reference)}, {"equal", to_json(r.equal)},
+                    {"authors", to_json(r.reference, false)}, {"equal", to_json(r.equal)},
                     {"allan", to_json(r.allan)}, {"model_error", to_json(r.model)}, {"track", to_json(r.track)},
                     {"blockage", {{"flagged", r.blockage.flagged}, {"detected", r.blockage.detected},
                                   {"unflagged", r.blockage.unflagged}, {"false_alarms", r.blockage.false_alarms}}}});
     std::cout << nlohmann::json{{"map", map_source}, {"fit", o.fit}, {"tilt", o.tilt}, {"gain", o.gain}, {"runs", jr},
-                                {"all", {{"authors", to_json(st.reference)}, {"equal", to_json(st.equal)},
+                                {"all", {{"authors", to_json(st.reference, false)}, {"equal", to_json(st.equal)},
                                          {"allan", to_json(st.allan)}, {"model_error", to_json(st.model)},
                                          {"track", to_json(st.track)}}}}
                      .dump()
@@ -432,8 +437,8 @@ int run_field(const FieldOptions& o) {
   std::printf("field runs in %s; map %s; constants fitted (--fit %s, --survey-tilt %g) on %s; tilt %s; gain %s\n",
               o.dir.c_str(), map_source.c_str(), o.fit.c_str(), o.survey_tilt_sigma,
               o.calibrate_on.empty() ? "the other runs" : o.calibrate_on.c_str(), o.tilt.c_str(), o.gain.c_str());
-  std::printf("horizontal error, m; no_pos: rows without a position; ok>0.5: reported ok, > 0.5 m from the truth;\n"
-              "in_95%%ell: truth inside the 95%% error ellipse of the reported covariance\n");
+  std::printf("horizontal error, m; no_pos: rows without a position; ok: rows reported ok; ok>0.5: reported ok,\n"
+              "> 0.5 m from the truth; in_95%%ell: truth inside the 95%% error ellipse of the reported covariance\n");
   for (const auto& r : st.runs) {
     const std::string title = r.name + (r.description.empty() ? "" : " (" + r.description + ")") + ": " +
                               std::to_string(r.equal.rows) + " rows, " +

@@ -67,6 +67,7 @@ struct FieldErrors {
   std::size_t rows = 0;
   std::size_t positioned = 0;       // rows with a position
   std::size_t outside_room = 0;     // positions outside the map's walls
+  std::size_t ok = 0;               // positioned rows reported ok (a fix's ok(), a track step's ok)
   std::size_t ok_far = 0;           // reported ok but further than ok_error_m from the truth
   double mean_m = std::numeric_limits<double>::quiet_NaN();
   double rms_m = std::numeric_limits<double>::quiet_NaN();
