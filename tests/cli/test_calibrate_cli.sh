@@ -111,7 +111,7 @@ check "--rows: a header and a line for every row" \
   "[[ \$(head -1 $work/rows.csv | cut -d, -f1-5) == run,t_s,true_x_m,true_y_m,track_status && \$(( \$(wc -l <$work/rows.csv) - 1 )) -eq \$(jq '.all.track.rows' $work/field.json) ]]"
 check "the rows each estimator reports ok, none for the authors' solution (it gives no status)" \
   "jq -e '[.runs[], .all] | all(.track.ok > 0 and .track.ok <= .track.rows and .model_error.ok <= .model_error.rows
-     and .authors.ok == null)' $work/field.json >/dev/null"
+     and .authors.ok == null and .authors.ok_far == null)' $work/field.json >/dev/null"
 check "--rows: every degraded tracker row says why, in the last column" \
   "[[ \$(head -1 $work/rows.csv | awk -F, '{ print \$NF }') == track_message ]] &&
    awk -F, 'NR > 1 && \$5 == \"degraded\" { n++; if (\$NF == \"\") bad++ } END { exit !(n > 0 && bad == 0) }' $work/rows.csv"

@@ -301,7 +301,8 @@ std::string receiver_note(const FieldRunResult& r) {
 nlohmann::json to_json(const FieldErrors& e, bool statuses = true) {
   return {{"rows", e.rows}, {"without_position", e.rows - e.positioned}, {"mean_m", e.mean_m}, {"rms_m", e.rms_m},
           {"p90_m", e.p90_m}, {"max_m", e.max_m}, {"outside_room", e.outside_room},
-          {"ok", statuses ? nlohmann::json(e.ok) : nlohmann::json()}, {"ok_far", e.ok_far}, {"inside_95", e.inside_95}};
+          {"ok", statuses ? nlohmann::json(e.ok) : nlohmann::json()},
+          {"ok_far", statuses ? nlohmann::json(e.ok_far) : nlohmann::json()}, {"inside_95", e.inside_95}};
 }
 
 void print_row(const char* name, const FieldErrors& e, bool statuses = true) {
