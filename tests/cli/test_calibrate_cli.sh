@@ -149,6 +149,17 @@ paste <(cut -f1,5-9 "$data/VLP_2022123_171955.txt") <(cut -f2-3 "$data/ground_tr
 check "vlp track on the nominal map: every row, nothing ok > 0.5 m off" \
   "jq -e -s 'length == 60 and all(.error_m | type == \"number\") and all(.status != \"ok\" or .error_m <= 0.5)' \
      $work/nominal.json >/dev/null"
+# A looser ok: more of the rows ok (30 of 60 at the default 0.15 m, 59 at 0.3), still
+# none far off; a sigma that is not positive is refused, named.
+"$vlp" track --map "$data/room.toml" --tilt estimate --max-ok-sigma-m 0.3 --json "$work/171955.tsv" \
+  >"$work/loose.json" 2>/dev/null
+check "--max-ok-sigma-m 0.3: more rows ok than at the default, none > 0.5 m off" \
+  "[[ \$(jq -s 'map(select(.status == \"ok\")) | length' $work/loose.json) -gt \
+      \$(jq -s 'map(select(.status == \"ok\")) | length' $work/nominal.json) ]] &&
+   jq -e -s 'all(.status != \"ok\" or .error_m <= 0.5)' $work/loose.json >/dev/null"
+if "$vlp" track --map "$data/room.toml" --max-ok-sigma-m 0 "$work/171955.tsv" >/dev/null 2>"$work/e7"; then
+  echo "FAIL: --max-ok-sigma-m 0 accepted"; fail=1
+else check "--max-ok-sigma-m 0 refused, the key named" "grep -q max_ok_sigma_m $work/e7"; fi
 # And the blocked run, level, at vlp track's defaults. At rows 58-59 three of the five
 # lamps are shadowed: the fix finds no position inside the room, and the track, moved
 # 1.4 m by the shadowed LEDs the gate let through, said ok.

@@ -65,6 +65,12 @@ TEST(ServiceInputs, TrackGainSettingIsValidated) {
                       dir / "a.log");
 }
 
+TEST(ServiceInputs, TrackOkSigmaIsValidated) {
+  TempDir dir;
+  expect_config_error({bin("vlp-track"), "--map", map_path(), "--max-ok-sigma-m", "0"},
+                      "'--max-ok-sigma-m': must be positive", dir / "a.log");
+}
+
 TEST(ServiceInputs, ConfigThatIsADeviceIsRefused) {
   TempDir dir;
   expect_config_error({bin("vlp-allan"), "--state-dir", dir / "state", "--config", "/dev/zero"},

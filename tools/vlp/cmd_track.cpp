@@ -20,6 +20,7 @@ namespace {
 struct TrackOptions {
   std::string map_path, noise_path, csv_path;
   double accel_noise_mps2 = walking_ekf().accel_noise_mps2;
+  double max_ok_sigma_m = EkfConfig{}.max_ok_sigma_m;
   std::string gain = "fixed";  // or estimate (EkfConfig::estimate_gain)
   EstimatorOptions estimator;
   bool json = false;
@@ -37,6 +38,7 @@ int run_track(const TrackOptions& o) {
   RoomMap map = load_map(o.map_path);
   TrackerConfig cfg;
   cfg.ekf.accel_noise_mps2 = o.accel_noise_mps2;
+  cfg.ekf.max_ok_sigma_m = o.max_ok_sigma_m;
   cfg.ekf.estimate_tilt = o.estimator.apply_tilt(map);
   cfg.ekf.estimate_gain = o.gain == "estimate";
   cfg.noise = o.estimator.noise();
@@ -101,6 +103,8 @@ const Registrar reg{"track", "Track (ALSQ fixes and the EKF of Table II) over th
                  "NOISE.json: {\"LED id\": sigma}, white sigma from Allan variance; without it R is the "
                  "model error alone (or, with --noise-model paper, C_R scaled by the variance factor)");
   app.add_option("--accel-noise", o->accel_noise_mps2, "Process noise: white acceleration, m/s^2/sqrt(Hz)");
+  app.add_option("--max-ok-sigma-m", o->max_ok_sigma_m,
+                 "A track is ok only while its position sigma is at most this, m (else degraded)");
   app.add_option("--gain", o->gain,
                  "fixed (the map's constants) or estimate: a gain common to all LEDs, slowly varying, with the track")
       ->check(CLI::IsMember({"fixed", "estimate"}));
