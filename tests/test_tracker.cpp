@@ -709,10 +709,7 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
         ++shadowed;
         shadowed_ok_far += out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
       }
-      const vlp::FixStatus f = out.fix.status;
-      if (f != vlp::FixStatus::inconsistent && f != vlp::FixStatus::outside_room &&
-          f != vlp::FixStatus::no_convergence)
-        continue;
+      if (!out.fix.fits_nowhere()) continue;
       ++fits_nowhere;
       if (out.step.status != vlp::TrackStatus::ok) continue;
       ++ok;

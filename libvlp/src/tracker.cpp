@@ -24,11 +24,6 @@ void TrackerConfig::validate() const {
 
 namespace {
 
-// A fix that found no position the readings fit (not one short of LEDs).
-bool fits_nowhere(FixStatus s) {
-  return s == FixStatus::inconsistent || s == FixStatus::outside_room || s == FixStatus::no_convergence;
-}
-
 TrackerConfig checked(TrackerConfig c) {
   c.validate();
   // One tilt setting for both estimators, and one prior: the fix's is the EKF's
@@ -271,7 +266,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   } else if (st.status == TrackStatus::ok && (disagree || nis_high)) {
     st.status = TrackStatus::degraded;
     st.message = disagree ? "track and fix disagree" : "innovations beyond their bound";
-  } else if (st.status == TrackStatus::ok && fits_nowhere(fix.status)) {
+  } else if (st.status == TrackStatus::ok && fix.fits_nowhere()) {
     // The readings fit no position (three of five lamps shadowed): the update from 3 or
     // more of them that the gate let through is bent the same way.
     st.status = TrackStatus::degraded;

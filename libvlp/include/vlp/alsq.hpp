@@ -119,6 +119,12 @@ struct Fix {
   // A position with a covariance that describes it: ok, or ambiguous (what a track, which
   // can tell the suspects apart, and error statistics over every estimate use).
   bool has_position() const { return ok() || status == FixStatus::ambiguous; }
+  // No position the readings fit (not for want of LEDs): a track updated from them is not
+  // confirmed either.
+  bool fits_nowhere() const {
+    return status == FixStatus::inconsistent || status == FixStatus::outside_room ||
+           status == FixStatus::no_convergence;
+  }
 };
 
 class PositionSolver {
