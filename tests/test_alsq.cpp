@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "vlp/config_error.hpp"
+#include "vlp/ekf.hpp"
 #include "vlp/lambertian.hpp"
 #include "vlp/map.hpp"
 
@@ -882,4 +883,39 @@ TEST(PositionSolver, TiltIsEstimatedAboutTheMapsKnownTilt) {
       EXPECT_LT((f.position_m.head<2>() - p.head<2>()).norm(), 1e-6) << x << ", " << y;
       EXPECT_LT((f.tilt - slopes).norm(), 1e-6) << x << ", " << y;
     }
+}
+
+// The fix's tilt prior is the tracker's. A receiver that tilts as much as that prior
+// says (slopes of sd EkfConfig::tilt_sigma, a cart or a hand) gets fixes whose ellipse
+// holds the truth about as often as it claims. Under the former prior of 0.05 it held
+// 87 % (rmse 0.11 m against 0.08 m).
+TEST(PositionSolver, TiltPriorIsTheTrackersAndHoldsTiltsOfThatSpread) {
+  const vlp::AlsqConfig defaults;
+  const double tilt_sigma = vlp::EkfConfig{}.tilt_sigma;
+  EXPECT_EQ(defaults.tilt_prior_sigma, tilt_sigma);
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  vlp::AlsqConfig c;
+  c.estimate_tilt = true;
+  const vlp::PositionSolver solver(map, c);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n01;
+  std::uniform_real_distribution<double> place(0.5, 4.5);
+  int fixes = 0, inside = 0;
+  for (int k = 0; k < 1000; ++k) {
+    const Eigen::Vector3d p = at_receiver(map, place(rng), place(rng));
+    const Eigen::Vector3d normal = Eigen::Vector3d(tilt_sigma * n01(rng), tilt_sigma * n01(rng), 1.0).normalized();
+    Eigen::VectorXd z(5), sigma(5);
+    for (Eigen::Index i = 0; i < 5; ++i) {
+      const double P = vlp::rss(map.leds[static_cast<std::size_t>(i)], map.receiver.lambertian_order, p, normal);
+      sigma[i] = 0.01 * P;
+      z[i] = P + sigma[i] * n01(rng);
+    }
+    const vlp::Fix f = solver.solve(z, sigma);
+    ASSERT_TRUE(f.has_position()) << f.message;
+    ++fixes;
+    const Eigen::Vector2d d = f.position_m.head<2>() - p.head<2>();
+    inside += d.dot(f.covariance.topLeftCorner<2, 2>().ldlt().solve(d)) <= vlp::chi_square_quantile(0.05, 2);
+  }
+  // 1000 fixes: the binomial sd of a 95 % rate is 0.7 %.
+  EXPECT_GE(inside, 0.92 * fixes) << inside << " of " << fixes;
 }

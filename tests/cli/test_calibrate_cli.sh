@@ -149,6 +149,25 @@ paste <(cut -f1,5-9 "$data/VLP_2022123_171955.txt") <(cut -f2-3 "$data/ground_tr
 check "vlp track on the nominal map: every row, nothing ok > 0.5 m off" \
   "jq -e -s 'length == 60 and all(.error_m | type == \"number\") and all(.status != \"ok\" or .error_m <= 0.5)' \
      $work/nominal.json >/dev/null"
+# vlp solve --tilt estimate on the tilted run, calibrated on the two others: the fixes
+# gain on the level ones. Under a tilt prior of 0.05 they did not (0.147 m and 0.147 m);
+# at the tracker's 0.1 they are 0.109 m. On the level run estimating costs nothing.
+"$vlp" solve --map "$work/two.toml" --tilt estimate --json "$work/171955.tsv" >"$work/s-est.json" 2>/dev/null
+"$vlp" solve --map "$work/two.toml" --json "$work/171955.tsv" >"$work/s-map.json" 2>/dev/null
+mean_error='map(.error_m // empty) | add / length'
+check "vlp solve --tilt estimate on the tilted run: 15 % below the level fixes' mean error" \
+  "jq -e -n --slurpfile e $work/s-est.json --slurpfile m $work/s-map.json \
+     '(\$e | $mean_error) < 0.85 * (\$m | $mean_error)' >/dev/null"
+"$vlp" calibrate --map "$data/room.toml" --out "$work/not-clean.toml" --fit gain,receiver \
+  "$work/171728.tsv" "$work/171955.tsv" >/dev/null 2>&1
+"$vlp" solve --map "$work/not-clean.toml" --tilt estimate --json "$data/field-185802.tsv" >"$work/c-est.json" 2>/dev/null
+"$vlp" solve --map "$work/not-clean.toml" --json "$data/field-185802.tsv" >"$work/c-map.json" 2>/dev/null
+check "vlp solve --tilt estimate on the level run: within 5 % of the level fixes' mean error" \
+  "jq -e -n --slurpfile e $work/c-est.json --slurpfile m $work/c-map.json \
+     '(\$e | $mean_error) <= 1.05 * (\$m | $mean_error)' >/dev/null"
+if "$vlp" solve --map "$data/room.toml" --tilt estimate --tilt-sigma 0 "$work/171955.tsv" >/dev/null 2>"$work/e8"; then
+  echo "FAIL: --tilt-sigma 0 accepted"; fail=1
+else check "--tilt-sigma 0 refused, the flag named" "grep -q -- --tilt-sigma $work/e8"; fi
 # A looser ok: more of the rows ok (30 of 60 at the default 0.15 m, 59 at 0.3), still
 # none far off; a sigma that is not positive is refused, named.
 "$vlp" track --map "$data/room.toml" --tilt estimate --max-ok-sigma-m 0.3 --json "$work/171955.tsv" \

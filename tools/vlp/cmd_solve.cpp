@@ -34,6 +34,7 @@ int run_solve(const SolveOptions& o) {
   cfg.solver = o.solver == "lm" ? SolverKind::lm : SolverKind::alsq;
   cfg.solve_height = o.three_d;
   cfg.estimate_tilt = o.estimator.apply_tilt(map);
+  cfg.tilt_prior_sigma = o.estimator.tilt_sigma;
   if (cfg.estimate_tilt && o.three_d) throw std::runtime_error("--tilt estimate and --3d cannot be combined");
   const PositionSolver solver(map, cfg);
   const PositionSolver model_solver(map, model_error_alsq(cfg, map));  // the model error's shared part

@@ -40,6 +40,7 @@ int run_track(const TrackOptions& o) {
   cfg.ekf.accel_noise_mps2 = o.accel_noise_mps2;
   cfg.ekf.max_ok_sigma_m = o.max_ok_sigma_m;
   cfg.ekf.estimate_tilt = o.estimator.apply_tilt(map);
+  cfg.ekf.tilt_sigma = o.estimator.tilt_sigma;
   cfg.ekf.estimate_gain = o.gain == "estimate";
   cfg.noise = o.estimator.noise();
   Tracker tracker(map, cfg);

@@ -1,6 +1,7 @@
 #include "estimator_options.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -11,6 +12,15 @@ void EstimatorOptions::add_to(CLI::App& app) {
   app.add_option("--tilt", tilt,
                  "Receiver orientation: map (the map's [receiver] roll_deg/pitch_deg), level, "
                  "estimate (with the position), or ROLL,PITCH in degrees");
+  app.add_option("--tilt-sigma", tilt_sigma,
+                 "With --tilt estimate: sigma of the receiver's tilt (slope of its normal, the fix's prior and "
+                 "the track's stationary sigma; default 0.1, about 6 degrees)")
+      ->check(CLI::Validator(
+          [](std::string& v) {
+            const double x = std::strtod(v.c_str(), nullptr);
+            return x > 0.0 && x <= 1.0 ? std::string() : "must be a slope in (0, 1], got " + v;
+          },
+          "SLOPE"));
   app.add_option("--noise-model", noise_model,
                  "R: model_error (sigma_Allan^2 + (e P)^2, default) or paper (diag(sigma^2), Eq. 22)")
       ->check(CLI::IsMember({"model_error", "paper"}));

@@ -12,6 +12,7 @@ namespace vlp::tool {
 
 struct EstimatorOptions {
   std::string tilt = "map";            // map | level | estimate | ROLL,PITCH (degrees)
+  double tilt_sigma = EkfConfig{}.tilt_sigma;  // --tilt estimate: the tilt's prior sigma, slope
   std::string noise_model = "model_error";
   bool online = true;                  // online model-error estimate
   double model_error = -1.0;           // < 0: the map's (or the default)

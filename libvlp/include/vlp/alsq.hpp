@@ -53,9 +53,12 @@ struct AlsqConfig {
   // n = (tx, ty, 1) / |.| and a prior of tilt_prior_sigma on tx and ty about the map's
   // receiver normal (level, or its roll and pitch: the tilt of one fix is poorly
   // determined by a few LEDs; the prior keeps it near the map's unless the RSS say
-  // otherwise). Not with solve_height.
+  // otherwise). Not with solve_height. The default is the tracker's (EkfConfig::
+  // tilt_sigma): a fix whose prior is narrower than the tilts the receiver takes is
+  // biased and over-confident (slopes of sd 0.1 under a prior of 0.05: 87 % of the
+  // truths inside the 95 % ellipse, rmse 0.11 m against 0.08 m).
   bool estimate_tilt = false;
-  double tilt_prior_sigma = 0.05;  // slope, about 3 degrees
+  double tilt_prior_sigma = 0.1;  // slope, about 6 degrees
   // A gain common to all LEDs (the model error they share: noise_model.hpp), as a further
   // unknown under a zero-mean prior of this relative sigma, eliminated from the fix (it
   // widens R along the RSS vector). 0: none (the paper's Eqs. 15 and 22).
