@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -918,4 +919,37 @@ TEST(PositionSolver, TiltPriorIsTheTrackersAndHoldsTiltsOfThatSpread) {
   }
   // 1000 fixes: the binomial sd of a 95 % rate is 0.7 %.
   EXPECT_GE(inside, 0.92 * fixes) << inside << " of " << fixes;
+}
+
+// Eq. 25 takes R as right; on real data R holds the model error only in part. Where the
+// residuals spread wider than R says, the covariance widens by the a posteriori variance
+// factor chi2 / dof. Paper room, 5 LEDs (3 degrees of freedom): with R right the 95 %
+// ellipse holds the truth about 95 % of the time; with the noise twice what R says,
+// Eq. 25's held it 52 % of the time, the widened one 80 %.
+TEST(PositionSolver, CovarianceWidensWhereTheResidualsExceedR) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  const vlp::PositionSolver solver(map);
+  const auto coverage = [&](double noise_over_r) {
+    std::mt19937 rng(3);
+    std::normal_distribution<double> n01;
+    std::uniform_real_distribution<double> place(0.5, 4.5);
+    int fixes = 0, inside = 0;
+    for (int k = 0; k < 2000; ++k) {
+      const Eigen::Vector3d p = at_receiver(map, place(rng), place(rng));
+      Eigen::VectorXd z = noiseless(map, p), sigma = 0.01 * z;
+      for (Eigen::Index i = 0; i < z.size(); ++i) z[i] += noise_over_r * sigma[i] * n01(rng);
+      const vlp::Fix f = solver.solve(z, sigma);
+      if (!f.ok()) continue;
+      ++fixes;
+      const Eigen::Vector2d d = f.position_m.head<2>() - p.head<2>();
+      inside += d.dot(f.covariance.topLeftCorner<2, 2>().ldlt().solve(d)) <= vlp::chi_square_quantile(0.05, 2);
+    }
+    return static_cast<double>(inside) / fixes;
+  };
+  // 2000 fixes: the binomial sd of a 95 % rate is 0.5 %.
+  const double right = coverage(1.0), twice = coverage(2.0);
+  std::printf("truth inside the 95 %% ellipse: R right %.3f, noise twice R %.3f\n", right, twice);
+  EXPECT_GE(right, 0.93);
+  EXPECT_LE(right, 0.975);
+  EXPECT_GE(twice, 0.75);
 }

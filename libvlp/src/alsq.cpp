@@ -795,6 +795,11 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     fix.message = "dropped outlier LED(s) " + ids + "; converged with " + std::to_string(obs.size()) +
                   " LEDs" + note;
   }
+  // After the statuses: a wider ellipse does not move a fix back inside the walls.
+  if (c.scale_covariance_by_residuals && dof(obs) > 0) {
+    const double variance_factor = fix.chi2 / static_cast<double>(dof(obs));
+    if (variance_factor > 1.0) fix.covariance *= variance_factor;
+  }
   return fix;
 }
 

@@ -101,6 +101,10 @@ check "tracker: nothing reported ok more than 0.5 m off" "jq -e 'all(.runs[]; .t
 # stopped counting as ok).
 check "model-error fixes: nothing reported ok more than 0.5 m off" \
   "jq -e 'all(.runs[]; .model_error.ok_far == 0)' $work/field.json >/dev/null"
+# Their ellipse holds the truth about as often as it says: it widens where the residuals
+# exceed R (the variance factor). By Eq. 25 alone it held 81 / 82 / 98 % of the rows.
+check "model-error fixes: the truth inside the 95 % ellipse in 90 % of the rows of every run" \
+  "jq -e 'all(.runs[]; .model_error.inside_95 >= 0.9)' $work/field.json >/dev/null"
 # Under the defaults no fix is ambiguous; with the tilted receiver taken as level some are.
 "$vlp" eval field "$data" --tilt level --rows "$work/level-rows.csv" >/dev/null 2>&1
 check "--rows: an ambiguous fix more than 0.5 m off says why" \

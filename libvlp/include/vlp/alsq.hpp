@@ -87,6 +87,10 @@ struct AlsqConfig {
   // probability of being the right one (w / (1 + w) for its likelihood ratio w), makes
   // the fix ambiguous.
   double rival_probability = 0.05;
+  // Eq. 25 takes R as right. Where the residuals spread wider than R says (the a
+  // posteriori variance factor chi2 / dof above 1; on real data R holds the model error
+  // only in part), P is scaled by that factor, so that its ellipse keeps its coverage.
+  bool scale_covariance_by_residuals = true;
   // A fix further than this plus 3 of its standard deviations outside the room's walls
   // is outside_room, not ok.
   double outside_room_margin_m = 0.25;
