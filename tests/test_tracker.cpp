@@ -687,37 +687,50 @@ TEST(Tracker, FirstTrackStartsWhereAnInconsistentFixConverged) {
 // Three of the five lamps shadowed at once: the fix finds the readings fit no position
 // (inconsistent, outside_room) and the gate, at a 1 s step, lets some of the shadowed
 // ones into the update. Such an update is degraded, never ok. On the blocked field run
-// (rows 58-59) the track then moved 1.4 m and said ok.
+// (rows 58-59) the track then moved 1.4 m and said ok. Nor is an update ok whose fix
+// stands on the guess of a shadowed frame: an ambiguous fix the track did not weigh, or
+// one that dropped two lamps and kept three (one degree of freedom). With three lamps
+// shadowed, the track was ok 1.5 m off on 5 of 240 such frames; with two, on 3 more
+// through an ambiguous fix.
 TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
   const vlp::RoomMap map = vlp::paper_darkroom();
-  int fits_nowhere = 0, ok = 0, ok_far = 0;
-  int shadowed = 0, shadowed_ok_far = 0;
-  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
-    vlp::TrackerConfig cfg;
-    cfg.ekf.estimate_tilt = seed % 2 == 0;
-    vlp::Tracker tracker(map, cfg);
-    for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
-    std::mt19937_64 rng(seed);
-    for (int k = 0; k <= 4 * static_cast<int>(kSmoothWalkLength); ++k) {
-      const double t = k;
-      const Eigen::Vector2d truth = smooth_walk(std::fmod(t, kSmoothWalkLength));
-      Eigen::VectorXd m = noisy_rss(map, truth, rng);
-      if (k % 4 == 3)  // three lamps of consecutive index, shadowed to a fifth and less
-        for (int j = 0; j < 3; ++j) m[(k / 4 + j) % 5] *= 0.2 - 0.05 * j;
-      const vlp::TrackerOutput out = tracker.step(t, m);
-      if (k % 4 == 3) {
-        ++shadowed;
-        shadowed_ok_far += out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
+  for (const int lamps : {3, 2}) {
+    int fits_nowhere = 0, ok = 0, ok_far = 0;
+    int shadowed = 0, shadowed_ok_far = 0, guessed_ok_far = 0;
+    for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+      vlp::TrackerConfig cfg;
+      cfg.ekf.estimate_tilt = seed % 2 == 0;
+      vlp::Tracker tracker(map, cfg);
+      for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+      std::mt19937_64 rng(seed);
+      for (int k = 0; k <= 4 * static_cast<int>(kSmoothWalkLength); ++k) {
+        const double t = k;
+        const Eigen::Vector2d truth = smooth_walk(std::fmod(t, kSmoothWalkLength));
+        Eigen::VectorXd m = noisy_rss(map, truth, rng);
+        if (k % 4 == 3)  // lamps of consecutive index, shadowed to a fifth and less
+          for (int j = 0; j < lamps; ++j) m[(k / 4 + j) % 5] *= 0.2 - 0.05 * j;
+        const vlp::TrackerOutput out = tracker.step(t, m);
+        const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
+        if (k % 4 == 3) {
+          ++shadowed;
+          shadowed_ok_far += far_ok;
+          guessed_ok_far += far_ok && (out.fix.status == vlp::FixStatus::ambiguous || out.fix.dropped.size() >= 2);
+        }
+        if (!out.fix.fits_nowhere()) continue;
+        ++fits_nowhere;
+        if (out.step.status != vlp::TrackStatus::ok) continue;
+        ++ok;
+        ok_far += (out.position_m - truth).norm() > 0.5;
       }
-      if (!out.fix.fits_nowhere()) continue;
-      ++fits_nowhere;
-      if (out.step.status != vlp::TrackStatus::ok) continue;
-      ++ok;
-      ok_far += (out.position_m - truth).norm() > 0.5;
+    }
+    std::printf("%d lamps shadowed: %d frames whose fix fits nowhere, the track ok on %d, %d of them more than "
+                "0.5 m off; %d shadowed frames, %d ok more than 0.5 m off, %d of them on a guessing fix\n",
+                lamps, fits_nowhere, ok, ok_far, shadowed, shadowed_ok_far, guessed_ok_far);
+    EXPECT_EQ(ok, 0) << lamps;
+    EXPECT_EQ(guessed_ok_far, 0) << lamps;
+    if (lamps == 3) {
+      ASSERT_GE(fits_nowhere, 20);
+      EXPECT_EQ(shadowed_ok_far, 0);
     }
   }
-  std::printf("%d frames whose fix fits nowhere: the track ok on %d, %d of them more than 0.5 m off; "
-              "%d shadowed frames, %d ok more than 0.5 m off\n", fits_nowhere, ok, ok_far, shadowed, shadowed_ok_far);
-  ASSERT_GE(fits_nowhere, 20);
-  EXPECT_EQ(ok, 0);
 }

@@ -166,7 +166,8 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   // rest at the prediction and against the deficit over the innovation's spread, this
   // picked the blocked LED more often on simulated walks and did best on the field runs:
   // at 1 Hz the prediction's spread swamps both.
-  if (!fix.suspects.empty() && fix.dropped.size() == 1 && filter_.initialized()) {
+  const bool weighed = !fix.suspects.empty() && fix.dropped.size() == 1 && filter_.initialized();
+  if (weighed) {
     const double dt = std::max(0.0, t_s - filter_.time_s());
     const Eigen::Vector3d p(filter_.x_m() + filter_.vx_mps() * dt, filter_.y_m() + filter_.vy_mps() * dt,
                             map().receiver.height_m);
@@ -271,6 +272,19 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     // more of them that the gate let through is bent the same way.
     st.status = TrackStatus::degraded;
     st.message = "the frame's fix is " + std::string(to_string(fix.status)) + ": the update is not confirmed";
+  } else if (st.status == TrackStatus::ok && fix.status == FixStatus::ambiguous && !fix.dropped.empty() && !weighed) {
+    // The fix cannot tell which LEDs are off and the track did not weigh them (it does
+    // for one dropped suspect): the update rests on the fix's guess.
+    st.status = TrackStatus::degraded;
+    st.message = "the frame's fix cannot tell which LEDs are off: the update is not confirmed";
+  } else if (st.status == TrackStatus::ok && fix.status == FixStatus::outliers_dropped && fix.dropped.size() >= 2 &&
+             fix.used.size() <= 3) {
+    // Two or more lamps dropped and three kept, one degree of freedom: a third shadowed
+    // one among them passes the residual test as well (three of five shadowed lamps give
+    // such fixes 1.5 m off), and at a 1 s step the prediction cannot tell.
+    st.status = TrackStatus::degraded;
+    st.message = "the frame's fix dropped " + std::to_string(fix.dropped.size()) +
+                 " LEDs and kept three: the update is not confirmed";
   } else if (st.status == TrackStatus::ok && scaleless && static_cast<double>(factor_count_) < config_.noise.warmup_fixes) {
     // R's scale rests on a few fixes' variance factor: a chi-square sample of a few
     // degrees of freedom can be a tenth of the truth, and so can P.
