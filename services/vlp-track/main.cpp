@@ -44,6 +44,7 @@ struct TrackServiceConfig {
   std::string noise_model = "model_error";  // or paper (Eq. 22 as printed)
   double model_error = vlp::NoiseModelConfig{}.default_model_error;  // e of LEDs the map gives none
   std::string tilt = "map";                 // map (known or level) or estimate
+  double tilt_sigma = vlp::EkfConfig{}.tilt_sigma;  // with tilt estimate: the tilt's sigma, slope
   std::string gain = "fixed";               // or estimate: a gain common to all LEDs (EkfConfig::estimate_gain)
   double max_ok_sigma_m = vlp::EkfConfig{}.max_ok_sigma_m;  // a larger position sigma is degraded, not ok
   double max_blocking_ms = 10.0;   // longest a slow reliable reader may hold a write
@@ -81,6 +82,7 @@ struct TrackServiceConfig {
     c.ekf.default_variance = default_variance;
     c.ekf.max_dt_s = max_gap_s;
     c.ekf.estimate_tilt = tilt == "estimate";
+    c.ekf.tilt_sigma = tilt_sigma;
     c.ekf.estimate_gain = gain == "estimate";
     c.ekf.max_ok_sigma_m = max_ok_sigma_m;
     c.noise.kind = noise_model == "paper" ? vlp::NoiseModelKind::paper : vlp::NoiseModelKind::model_error;
@@ -116,9 +118,9 @@ class TrackService {
       if (led.id.size() >= sizeof(vlp_LedId))
         throw ConfigError(cfg.map_path, 0, "leds", "LED id '" + led.id + "' longer than " +
                                                        std::to_string(sizeof(vlp_LedId) - 1));
-    spdlog::info("map {}: {} LEDs; solver {}, accel noise {} m/s^2, noise model {}, tilt {}, gain {}, ok up to a "
+    spdlog::info("map {}: {} LEDs; solver {}, accel noise {} m/s^2, noise model {}, tilt {} (sigma {}), gain {}, ok up to a "
                  "position sigma of {} m; receivers: {}",
-                 cfg.map_path, map_.leds.size(), cfg.solver, cfg.accel_noise_mps2, cfg.noise_model, cfg.tilt, cfg.gain,
+                 cfg.map_path, map_.leds.size(), cfg.solver, cfg.accel_noise_mps2, cfg.noise_model, cfg.tilt, cfg.tilt_sigma, cfg.gain,
                  cfg.max_ok_sigma_m, receivers_.filter().describe());
   }
 
@@ -382,6 +384,7 @@ int main(int argc, char** argv) {
     o.add("noise_model", cfg.noise_model, "R: model_error (Allan sigma^2 + (e P)^2) or paper (Eq. 22)");
     o.add("model_error", cfg.model_error, "relative model error e of LEDs the map gives none (negative: estimated online)");
     o.add("tilt", cfg.tilt, "receiver tilt: map (the map's roll/pitch, or level) or estimate");
+    o.add("tilt_sigma", cfg.tilt_sigma, "with tilt estimate: sigma of the receiver's tilt, slope of its normal");
     o.add("gain", cfg.gain, "fixed, or estimate a gain common to all LEDs with the track");
     o.add("max_ok_sigma_m", cfg.max_ok_sigma_m, "a track is ok only while its position sigma is at most this, m");
     o.add("max_blocking_ms", cfg.max_blocking_ms, "longest a slow reliable reader may block a write");

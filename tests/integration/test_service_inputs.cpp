@@ -71,6 +71,12 @@ TEST(ServiceInputs, TrackOkSigmaIsValidated) {
                       "'--max-ok-sigma-m': must be positive", dir / "a.log");
 }
 
+TEST(ServiceInputs, TrackTiltSigmaIsValidated) {
+  TempDir dir;
+  expect_config_error({bin("vlp-track"), "--map", map_path(), "--tilt", "estimate", "--tilt-sigma", "0"},
+                      "'--tilt-sigma': must be positive", dir / "a.log");
+}
+
 TEST(ServiceInputs, ConfigThatIsADeviceIsRefused) {
   TempDir dir;
   expect_config_error({bin("vlp-allan"), "--state-dir", dir / "state", "--config", "/dev/zero"},
