@@ -25,6 +25,12 @@ Eigen::Vector3d at_receiver(const vlp::RoomMap& map, double x, double y) {
   return {x, y, map.receiver.height_m};
 }
 
+// Whether the truth lies inside the fix's 95 % error ellipse.
+bool inside_95(const vlp::Fix& f, const Eigen::Vector3d& truth) {
+  const Eigen::Vector2d d = f.position_m.head<2>() - truth.head<2>();
+  return d.dot(f.covariance.topLeftCorner<2, 2>().ldlt().solve(d)) <= vlp::chi_square_quantile(0.05, 2);
+}
+
 Eigen::VectorXd noiseless(const vlp::RoomMap& map, const Eigen::Vector3d& p) {
   Eigen::VectorXd z(map.leds.size());
   for (std::size_t i = 0; i < map.leds.size(); ++i)
@@ -914,8 +920,7 @@ TEST(PositionSolver, TiltPriorIsTheTrackersAndHoldsTiltsOfThatSpread) {
     const vlp::Fix f = solver.solve(z, sigma);
     ASSERT_TRUE(f.has_position()) << f.message;
     ++fixes;
-    const Eigen::Vector2d d = f.position_m.head<2>() - p.head<2>();
-    inside += d.dot(f.covariance.topLeftCorner<2, 2>().ldlt().solve(d)) <= vlp::chi_square_quantile(0.05, 2);
+    inside += inside_95(f, p);
   }
   // 1000 fixes: the binomial sd of a 95 % rate is 0.7 %.
   EXPECT_GE(inside, 0.92 * fixes) << inside << " of " << fixes;
@@ -941,8 +946,7 @@ TEST(PositionSolver, CovarianceWidensWhereTheResidualsExceedR) {
       const vlp::Fix f = solver.solve(z, sigma);
       if (!f.ok()) continue;
       ++fixes;
-      const Eigen::Vector2d d = f.position_m.head<2>() - p.head<2>();
-      inside += d.dot(f.covariance.topLeftCorner<2, 2>().ldlt().solve(d)) <= vlp::chi_square_quantile(0.05, 2);
+      inside += inside_95(f, p);
     }
     return static_cast<double>(inside) / fixes;
   };
