@@ -156,6 +156,10 @@ TEST(AlsqConfig, RejectsBadValues) {
   expect_rejected(with([](auto& c) { c.grid_candidates = 0; }), "grid_candidates");
   expect_rejected(with([](auto& c) { c.default_variance = 0.0; }), "default_variance");
   expect_rejected(with([](auto& c) { c.default_variance = kInf; }), "default_variance");
+  expect_rejected(with([](auto& c) { c.tilt_prior_sigma = 0.0; }), "tilt_prior_sigma");
+  expect_rejected(with([](auto& c) { c.tilt_prior_sigma = 1e-300; }), "tilt_prior_sigma");
+  expect_rejected(with([](auto& c) { c.tilt_prior_sigma = 2.0; }), "tilt_prior_sigma");
+  expect_rejected(with([](auto& c) { c.tilt_prior_sigma = kNaN; }), "tilt_prior_sigma");
   expect_rejected(with([](auto& c) { c.outlier_probability = 0.0; }), "outlier_probability");
   expect_rejected(with([](auto& c) { c.outlier_probability = 1.0; }), "outlier_probability");
   expect_rejected(with([](auto& c) { c.outlier_probability = kNaN; }), "outlier_probability");

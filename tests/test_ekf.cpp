@@ -132,6 +132,17 @@ TEST(EkfConfig, RejectsEachBadField) {
       }
     }
   }
+  // The tilt's sigma is also the fixes' prior: a slope in [1e-6, 1].
+  for (double v : {0.0, 1e-300, 2.0, kNaN}) {
+    vlp::EkfConfig c;
+    c.tilt_sigma = v;
+    try {
+      c.validate();
+      ADD_FAILURE() << "tilt_sigma = " << v << " accepted";
+    } catch (const vlp::ConfigError& e) {
+      EXPECT_EQ(e.key(), "tilt_sigma");
+    }
+  }
   vlp::EkfConfig c;
   c.gate_probability = 1.0;
   EXPECT_THROW(c.validate(), vlp::ConfigError);

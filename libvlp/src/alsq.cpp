@@ -45,8 +45,8 @@ void AlsqConfig::validate() const {
   if (!(outlier_probability > 0.0 && outlier_probability < 1.0))
     fail("outlier_probability", "must be in (0, 1)");
   if (estimate_tilt && solve_height) fail("estimate_tilt", "cannot be combined with solve_height");
-  if (!(tilt_prior_sigma > 0.0) || !std::isfinite(tilt_prior_sigma))
-    fail("tilt_prior_sigma", "must be finite and > 0");
+  // Narrower than a micro-radian the prior's weight 1 / sigma^2 swamps the normal equations.
+  if (!(tilt_prior_sigma >= 1e-6 && tilt_prior_sigma <= 1.0)) fail("tilt_prior_sigma", "must be a slope in [1e-6, 1]");
   if (!(common_gain_sigma >= 0.0 && common_gain_sigma < 1.0))
     fail("common_gain_sigma", "must be in [0, 1) (a relative standard deviation; 0: none)");
   if (!(rival_probability > 0.0 && rival_probability <= 1.0)) fail("rival_probability", "must be in (0, 1]");

@@ -50,7 +50,9 @@ void EkfConfig::validate() const {
   require_positive(initial_velocity_sigma_mps, "initial_velocity_sigma_mps");
   require_positive(default_variance, "default_variance");
   require_positive(max_dt_s, "max_dt_s");
-  require_positive(tilt_sigma, "tilt_sigma");
+  // The fixes' tilt prior too (Tracker): within AlsqConfig::tilt_prior_sigma's bounds.
+  if (!(tilt_sigma >= 1e-6 && tilt_sigma <= 1.0))
+    throw ConfigError("EkfConfig", 0, "tilt_sigma", "must be a slope in [1e-6, 1]");
   require_positive(tilt_tau_s, "tilt_tau_s");
   require_positive(gain_sigma, "gain_sigma");
   require_positive(gain_tau_s, "gain_tau_s");

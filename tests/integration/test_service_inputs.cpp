@@ -74,7 +74,7 @@ TEST(ServiceInputs, TrackOkSigmaIsValidated) {
 TEST(ServiceInputs, TrackTiltSigmaIsValidated) {
   TempDir dir;
   expect_config_error({bin("vlp-track"), "--map", map_path(), "--tilt", "estimate", "--tilt-sigma", "0"},
-                      "'--tilt-sigma': must be positive", dir / "a.log");
+                      "'--tilt-sigma': must be a slope in [1e-6, 1]", dir / "a.log");
 }
 
 TEST(ServiceInputs, ConfigThatIsADeviceIsRefused) {

@@ -18,7 +18,7 @@ void EstimatorOptions::add_to(CLI::App& app) {
       ->check(CLI::Validator(
           [](std::string& v) {
             const double x = std::strtod(v.c_str(), nullptr);
-            return x > 0.0 && x <= 1.0 ? std::string() : "must be a slope in (0, 1], got " + v;
+            return x >= 1e-6 && x <= 1.0 ? std::string() : "must be a slope in [1e-6, 1], got " + v;
           },
           "SLOPE"));
   app.add_option("--noise-model", noise_model,
