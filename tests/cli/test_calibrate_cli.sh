@@ -105,6 +105,14 @@ check "model-error fixes: nothing reported ok more than 0.5 m off" \
 # exceed R (the variance factor). By Eq. 25 alone it held 81 / 82 / 98 % of the rows.
 check "model-error fixes: the truth inside the 95 % ellipse in 90 % of the rows of every run" \
   "jq -e 'all(.runs[]; .model_error.inside_95 >= 0.9)' $work/field.json >/dev/null"
+# Without a room.toml, eval field uses its built-in copy of this one: the same results,
+# the run calibrated on nothing (on the nominal map) included.
+mkdir "$work/no-room"
+for f in "$data"/*; do [[ $(basename "$f") == room.toml ]] || ln -s "$(realpath "$f")" "$work/no-room/"; done
+"$vlp" eval field "$data" --calibrate-on VLP_2022123_185802.txt --json >"$work/with-room.json" 2>/dev/null
+"$vlp" eval field "$work/no-room" --calibrate-on VLP_2022123_185802.txt --json >"$work/built-in.json" 2>/dev/null
+check "without room.toml: the built-in room gives the same results" \
+  "cmp -s <(jq -S 'del(.map)' $work/with-room.json) <(jq -S 'del(.map)' $work/built-in.json)"
 # Under the defaults no fix is ambiguous; with the tilted receiver taken as level some are.
 "$vlp" eval field "$data" --tilt level --rows "$work/level-rows.csv" >/dev/null 2>&1
 check "--rows: an ambiguous fix more than 0.5 m off says why" \
@@ -169,10 +177,23 @@ check "vlp solve --tilt estimate on the tilted run: 15 % below the level fixes' 
 check "vlp solve --tilt estimate on the level run: within 5 % of the level fixes' mean error" \
   "jq -e -n --slurpfile e $work/c-est.json --slurpfile m $work/c-map.json \
      '(\$e | $mean_error) <= 1.05 * (\$m | $mean_error)' >/dev/null"
+# A user's first command, vlp solve at its defaults on the nominal map: over the three
+# runs its model-error fixes are better than equal weights (0.127 against 0.139 m). Before
+# the map gave the receiver's tilt error (model_tilt_error) they were worse on each run
+# (0.205 m over the three); the level run alone still is (0.101 against 0.082 m).
+for run in "$work/171728.tsv" "$work/171955.tsv" "$data/field-185802.tsv"; do
+  "$vlp" solve --map "$data/room.toml" --json "$run" 2>/dev/null
+done >"$work/first.json"
+for run in "$work/171728.tsv" "$work/171955.tsv" "$data/field-185802.tsv"; do
+  "$vlp" solve --map "$data/room.toml" --noise-model paper --json "$run" 2>/dev/null
+done >"$work/first-equal.json"
+check "vlp solve's defaults on the nominal map: below equal weights' mean error over the three runs" \
+  "jq -e -n --slurpfile e $work/first.json --slurpfile m $work/first-equal.json \
+     '(\$e | $mean_error) < (\$m | $mean_error)' >/dev/null"
 if "$vlp" solve --map "$data/room.toml" --tilt estimate --tilt-sigma 0 "$work/171955.tsv" >/dev/null 2>"$work/e8"; then
   echo "FAIL: --tilt-sigma 0 accepted"; fail=1
 else check "--tilt-sigma 0 refused, the flag named" "grep -q -- --tilt-sigma $work/e8"; fi
-# A looser ok: more of the rows ok (30 of 60 at the default 0.15 m, 59 at 0.3), still
+# A looser ok: more of the rows ok (2 of 60 at the default 0.15 m, 59 at 0.3), still
 # none far off; a sigma that is not positive is refused, named.
 "$vlp" track --map "$data/room.toml" --tilt estimate --max-ok-sigma-m 0.3 --json "$work/171955.tsv" \
   >"$work/loose.json" 2>/dev/null

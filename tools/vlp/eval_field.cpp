@@ -33,6 +33,7 @@ size_m = [6.5, 4.0, 2.9]
 [receiver]
 height_m = 0.31
 lambertian_order = 1.0
+model_tilt_error = 0.1
 [[led]]
 id = "LED1"
 position_m = [1.342, 0.351, 2.832]
