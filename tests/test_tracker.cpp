@@ -734,3 +734,60 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
     }
   }
 }
+
+// A map that says how far its receiver normal is trusted (model_tilt_error, as vlp
+// calibrate writes it) has the tilt estimated under that prior, as its fixes do, though
+// the tracker was not asked to (tilt from the map). A receiver tilted by (0.1, -0.05):
+// the track leans its tilt that way and beats the one on the map that says nothing of
+// it (0.057 against 0.140 m); on the field
+// runs, vlp track at its defaults on a calibrated map went 0.156 / 0.176 / 0.108 m ->
+// 0.092 / 0.117 / 0.081 m.
+TEST(Tracker, MapsTiltErrorIsEstimated) {
+  vlp::RoomMap map = vlp::paper_darkroom();
+  const Eigen::Vector3d tilted = vlp::slope_normal(0.1, -0.05);
+  const vlp::TrackerConfig asked;  // the tilt from the map
+  EXPECT_FALSE(vlp::tracker_config_for(map, asked).ekf.estimate_tilt);
+  vlp::RoomMap trusted = map;
+  trusted.receiver.model_tilt_error = 0.1;
+  const vlp::TrackerConfig run = vlp::tracker_config_for(trusted, asked);
+  EXPECT_TRUE(run.ekf.estimate_tilt);
+  EXPECT_EQ(run.ekf.tilt_sigma, 0.1);
+  vlp::TrackerConfig paper = asked;
+  paper.noise.kind = vlp::NoiseModelKind::paper;  // the paper's R knows no model error
+  EXPECT_FALSE(vlp::tracker_config_for(trusted, paper).ekf.estimate_tilt);
+
+  double error[2] = {0.0, 0.0};
+  Eigen::Vector2d last_tilt = Eigen::Vector2d::Zero();
+  int n = 0;
+  for (int m = 0; m < 2; ++m) {
+    for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+      vlp::Tracker tracker(m == 0 ? map : trusted, asked);
+      EXPECT_EQ(tracker.config().ekf.estimate_tilt, m == 1);
+      for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+      std::mt19937_64 rng(seed);
+      std::normal_distribution<double> g(0.0, 1.0);
+      for (int k = 0; k < 80; ++k) {
+        const double t = 0.5 * k;
+        const Eigen::Vector2d truth = smooth_walk(std::fmod(t, kSmoothWalkLength));
+        Eigen::VectorXd rss(5);
+        for (std::size_t i = 0; i < 5; ++i)
+          rss[static_cast<Eigen::Index>(i)] =
+              vlp::rss(map.leds[i], map.receiver.lambertian_order, {truth.x(), truth.y(), map.receiver.height_m},
+                       tilted) + true_sigma()[static_cast<Eigen::Index>(i)] * g(rng);
+        const vlp::TrackerOutput out = tracker.step(t, rss);
+        ASSERT_TRUE(out.have_track);
+        error[m] += (out.position_m - truth).norm();
+        if (m == 1) last_tilt = out.tilt;
+        n += m == 0;
+      }
+      // The tilt's Gauss-Markov prior (tau 5 s) holds it towards level: half way, here.
+      if (m == 1) {
+        const Eigen::Vector2d truth_tilt(0.1, -0.05);
+        EXPECT_LT((last_tilt - truth_tilt).norm(), 0.7 * truth_tilt.norm()) << seed << ": " << last_tilt.transpose();
+      }
+    }
+  }
+  std::printf("mean error on a receiver tilted by (0.1, -0.05): %.4f m without the map's tilt error, %.4f m with\n",
+              error[0] / n, error[1] / n);
+  EXPECT_LT(error[1], 0.5 * error[0]);
+}

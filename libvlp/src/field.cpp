@@ -189,8 +189,9 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
     double heading = run.initial_heading_rad;
 
     AlsqConfig alsq = config.tracker.alsq;
-    alsq.estimate_tilt = config.tracker.ekf.estimate_tilt;  // as the tracker
-    if (alsq.estimate_tilt) alsq.tilt_prior_sigma = config.tracker.ekf.tilt_sigma;
+    const TrackerConfig as_tracker = tracker_config_for(map, config.tracker);
+    alsq.estimate_tilt = as_tracker.ekf.estimate_tilt;  // as the tracker
+    if (alsq.estimate_tilt) alsq.tilt_prior_sigma = as_tracker.ekf.tilt_sigma;
     const PositionSolver solver(map, alsq);
     // R with the model error: its shared components as the fix's unknowns.
     const PositionSolver model_solver(map, model_error_alsq(alsq, map));

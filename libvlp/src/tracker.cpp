@@ -35,8 +35,17 @@ TrackerConfig checked(TrackerConfig c) {
 
 }  // namespace
 
+TrackerConfig tracker_config_for(const RoomMap& map, TrackerConfig config) {
+  if (config.noise.kind == NoiseModelKind::model_error && map.receiver.model_tilt_error > 0.0 &&
+      !config.ekf.estimate_tilt) {
+    config.ekf.estimate_tilt = true;
+    config.ekf.tilt_sigma = std::max(map.receiver.model_tilt_error, 1e-6);  // within EkfConfig's bounds
+  }
+  return config;
+}
+
 Tracker::Tracker(RoomMap map, TrackerConfig config)
-    : config_(checked(std::move(config))),
+    : config_(checked(tracker_config_for(map, std::move(config)))),
       solver_(map, config_.noise.kind == NoiseModelKind::model_error ? model_error_alsq(config_.alsq, map)
                                                                     : config_.alsq),
       filter_(map, config_.ekf, config_.imm),

@@ -103,6 +103,7 @@ class TrackService {
       : svc_(svc),
         cfg_(cfg),
         map_(std::move(map)),
+        tilt_estimated_(vlp::tracker_config_for(map_, cfg.tracker_config()).ekf.estimate_tilt),
         fix_writer_(svc.participant(), writer_qos(vlp::svc::fix_qos(), cfg.max_blocking_ms)),
         track_writer_(svc.participant(), writer_qos(vlp::svc::track_qos(), cfg.max_blocking_ms)),
         used_(new vlp_LedId[vlp_MAX_LEDS]),
@@ -118,10 +119,15 @@ class TrackService {
       if (led.id.size() >= sizeof(vlp_LedId))
         throw ConfigError(cfg.map_path, 0, "leds", "LED id '" + led.id + "' longer than " +
                                                        std::to_string(sizeof(vlp_LedId) - 1));
-    spdlog::info("map {}: {} LEDs; solver {}, accel noise {} m/s^2, noise model {}, tilt {} (sigma {}), gain {}, ok up to a "
+    const vlp::EkfConfig ekf = vlp::tracker_config_for(map_, cfg.tracker_config()).ekf;
+    spdlog::info("map {}: {} LEDs; solver {}, accel noise {} m/s^2, noise model {}, tilt {}{}, gain {}, ok up to a "
                  "position sigma of {} m; receivers: {}",
-                 cfg.map_path, map_.leds.size(), cfg.solver, cfg.accel_noise_mps2, cfg.noise_model, cfg.tilt, cfg.tilt_sigma, cfg.gain,
-                 cfg.max_ok_sigma_m, receivers_.filter().describe());
+                 cfg.map_path, map_.leds.size(), cfg.solver, cfg.accel_noise_mps2, cfg.noise_model,
+                 tilt_estimated_ ? "estimate" : cfg.tilt,
+                 tilt_estimated_ ? fmt::format(" (sigma {}{})", ekf.tilt_sigma,
+                                               cfg.tilt == "estimate" ? "" : ", the map's model_tilt_error")
+                                 : std::string(),
+                 cfg.gain, cfg.max_ok_sigma_m, receivers_.filter().describe());
   }
 
   // Forgets receivers silent for receiver_expiry_s.
@@ -154,9 +160,10 @@ class TrackService {
     const auto checked = vlp::svc::checked_id(vlp::svc::get_string(h.receiver_id), drops);
     if (!checked) return;
     const std::string& id = *checked;
-    if (cfg_.tilt != "estimate")
+    if (!tilt_estimated_)
       return drops.drop("heading_unused",
-                        fmt::format("{}: a heading, but the tilt is not estimated (--tilt estimate)", id));
+                        fmt::format("{}: a heading, but the tilt is not estimated (--tilt estimate, or a map "
+                                    "with model_tilt_error)", id));
     if (!std::isfinite(h.heading_rad))
       return drops.drop("bad_heading", fmt::format("{}: heading {} rad", id, h.heading_rad));
     if (!vlp::svc::within_clock_window(h.time_ns, vlp::svc::realtime_ns(), cfg_.rx.time_window_s))
@@ -360,6 +367,7 @@ class TrackService {
   vlp::svc::Service& svc_;
   const TrackServiceConfig& cfg_;
   vlp::RoomMap map_;
+  const bool tilt_estimated_;  // tilt = estimate, or the map gives model_tilt_error (tracker_config_for)
   vlp::svc::Writer<vlp_Fix> fix_writer_;
   vlp::svc::Writer<vlp_TrackState> track_writer_;
   std::unique_ptr<vlp_LedId[]> used_;

@@ -67,7 +67,7 @@ int run_solve(const SolveOptions& o) {
                        {"suspects", ids(map, fix.suspects)},
                        {"cov_m2", {fix.covariance(0, 0), fix.covariance(0, 1), fix.covariance(1, 1)}}};
       if (o.three_d) j["z_m"] = fix.position_m.z();
-      if (cfg.estimate_tilt)
+      if (cfg.estimate_tilt || fix.tilt.allFinite())  // or estimated under the map's model_tilt_error
         j["tilt_deg"] = {std::atan(fix.tilt.x()) * 180.0 / std::numbers::pi,
                          std::atan(fix.tilt.y()) * 180.0 / std::numbers::pi};
       if (!fix.message.empty()) j["message"] = fix.message;

@@ -81,7 +81,7 @@ int run_track(const TrackOptions& o) {
                        {"fix", {{"x_m", out.fix.position_m.x()},
                                 {"y_m", out.fix.position_m.y()},
                                 {"status", std::string(to_string(out.fix.status))}}}};
-      if (cfg.ekf.estimate_tilt && out.have_track)
+      if (tracker.config().ekf.estimate_tilt && out.have_track)  // or the map's model_tilt_error
         j["tilt_deg"] = {degrees(out.tilt.x()), degrees(out.tilt.y())};
       if (cfg.ekf.estimate_gain && out.have_track) j["gain"] = out.gain;
       if (!out.step.message.empty()) j["message"] = out.step.message;

@@ -11,7 +11,8 @@ namespace vlp::tool {
 void EstimatorOptions::add_to(CLI::App& app) {
   app.add_option("--tilt", tilt,
                  "Receiver orientation: map (the map's [receiver] roll_deg/pitch_deg), level, "
-                 "estimate (with the position), or ROLL,PITCH in degrees");
+                 "estimate (with the position), or ROLL,PITCH in degrees; a map that gives model_tilt_error "
+                 "has the tilt estimated about that orientation under it");
   app.add_option("--tilt-sigma", tilt_sigma,
                  "With --tilt estimate: sigma of the receiver's tilt (slope of its normal, the fix's prior and "
                  "the track's stationary sigma; default 0.1, about 6 degrees)")

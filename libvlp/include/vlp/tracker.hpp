@@ -47,6 +47,12 @@ struct TrackerConfig {
   void validate() const;           // throws ConfigError(file "TrackerConfig", key)
 };
 
+// The configuration a Tracker on this map runs with. A map that says how far its
+// receiver normal is trusted ([receiver] model_tilt_error, which vlp calibrate
+// measures) has the tilt estimated about that normal under that prior, as the fixes do
+// (model_error_alsq), when it is not estimated already and R holds the model error.
+TrackerConfig tracker_config_for(const RoomMap& map, TrackerConfig config);
+
 struct TrackerOutput {
   Fix fix;                    // this frame's ALSQ fix
   TrackStep step;             // the EKF step; status reset when (re-)initialised from the fix
