@@ -739,12 +739,12 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
 // calibrate writes it) has the tilt estimated under that prior, as its fixes do, though
 // the tracker was not asked to (tilt from the map). A receiver tilted by (0.1, -0.05):
 // the track leans its tilt that way and beats the one on the map that says nothing of
-// it (0.057 against 0.140 m); on the field
-// runs, vlp track at its defaults on a calibrated map went 0.156 / 0.176 / 0.108 m ->
-// 0.092 / 0.117 / 0.081 m.
+// it (0.057 against 0.140 m); on the field runs, vlp track at its defaults on a
+// calibrated map went 0.156 / 0.176 / 0.108 m -> 0.092 / 0.117 / 0.081 m.
 TEST(Tracker, MapsTiltErrorIsEstimated) {
-  vlp::RoomMap map = vlp::paper_darkroom();
-  const Eigen::Vector3d tilted = vlp::slope_normal(0.1, -0.05);
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  const Eigen::Vector2d slopes(0.1, -0.05);
+  const Eigen::Vector3d tilted = vlp::slope_normal(slopes.x(), slopes.y());
   const vlp::TrackerConfig asked;  // the tilt from the map
   EXPECT_FALSE(vlp::tracker_config_for(map, asked).ekf.estimate_tilt);
   vlp::RoomMap trusted = map;
@@ -781,10 +781,7 @@ TEST(Tracker, MapsTiltErrorIsEstimated) {
         n += m == 0;
       }
       // The tilt's Gauss-Markov prior (tau 5 s) holds it towards level: half way, here.
-      if (m == 1) {
-        const Eigen::Vector2d truth_tilt(0.1, -0.05);
-        EXPECT_LT((last_tilt - truth_tilt).norm(), 0.7 * truth_tilt.norm()) << seed << ": " << last_tilt.transpose();
-      }
+      if (m == 1) EXPECT_LT((last_tilt - slopes).norm(), 0.7 * slopes.norm()) << seed << ": " << last_tilt.transpose();
     }
   }
   std::printf("mean error on a receiver tilted by (0.1, -0.05): %.4f m without the map's tilt error, %.4f m with\n",
