@@ -4,6 +4,7 @@
 // corner; only one of them is told the cart's heading. Its track is closer to the truth
 // (as Tracker.TiltTurnsWithTheCarrierWhenToldItsTurns in libvlp). Headings of a receiver
 // vlp-track does not know, not finite or older than the last are dropped and counted.
+// A map that gives model_tilt_error has the headings used without --tilt estimate.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -11,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <numbers>
 #include <random>
@@ -183,6 +185,69 @@ TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
   EXPECT_NE(log.find("dropped (heading_unknown_receiver): 1 in total"), std::string::npos) << log;
   EXPECT_NE(log.find("dropped (bad_heading): 1 in total"), std::string::npos) << log;
   EXPECT_NE(log.find("dropped (heading_out_of_order): 1 in total"), std::string::npos) << log;
+}
+
+// A map that gives the receiver's model_tilt_error (a calibrated map) has the tilt
+// estimated without --tilt estimate (tracker_config_for): vlp-track says so at start-up
+// and uses the headings, which it dropped as heading_unused before (domain 186).
+TEST(TrackHeading, AMapsTiltErrorHasTheHeadingsUsed) {
+  const fs::path dir = fs::temp_directory_path() / ("vlp-track-heading-map-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  {
+    std::ifstream in(std::string(VLP_SOURCE_DIR) + "/deploy/maps/paper-darkroom.toml");
+    std::ofstream out(dir / "room.toml");
+    for (std::string line; std::getline(in, line);) {
+      out << line << "\n";
+      if (line == "[receiver]") out << "model_tilt_error = 0.1\n";
+    }
+  }
+  Process track({std::string(VLP_BIN_DIR) + "/vlp-track", "--domain", "186", "--map", (dir / "room.toml").string(),
+                 "--receivers", "rx"},
+                {}, (dir / "track.log").string());
+  vlp::svc::Participant p(186);
+  vlp::svc::Writer<vlp_RssFrame> rss_out(p);
+  vlp::svc::Writer<vlp_Heading> heading_out(p);
+  const auto end = Clock::now() + 10s;
+  while ((rss_out.matched() < 1 || heading_out.matched() < 1) && Clock::now() < end) std::this_thread::sleep_for(20ms);
+  ASSERT_TRUE(rss_out.matched() >= 1 && heading_out.matched() >= 1) << track.log();
+
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  std::vector<vlp_LedRss> leds(map.leds.size());
+  const std::int64_t t0_ns = realtime_ns() - 10'000'000'000;
+  for (int k = 0; k < 4; ++k) {
+    if (k == 2) {  // the receiver is known from its first frames; its cart turns
+      vlp_Heading h{};
+      set_string(h.receiver_id, "rx");
+      h.time_ns = realtime_ns();
+      h.heading_rad = 0.5;
+      ASSERT_TRUE(heading_out.write(h));
+      std::this_thread::sleep_for(100ms);
+    }
+    for (std::size_t i = 0; i < map.leds.size(); ++i) {
+      set_string(leds[i].led_id, map.leds[i].id);
+      leds[i].rss = vlp::rss(map.leds[i], map.receiver.lambertian_order, {2.0, 2.5, map.receiver.height_m});
+      leds[i].valid = true;
+    }
+    vlp_RssFrame f{};
+    set_string(f.receiver_id, "rx");
+    f.window_end_time_ns = t0_ns + static_cast<std::int64_t>(k) * 100'000'000;
+    f.sample_rate_hz = 33000.0;
+    f.window_samples = 3300;
+    f.leds._buffer = leds.data();
+    f.leds._length = f.leds._maximum = static_cast<std::uint32_t>(leds.size());
+    f.leds._release = false;
+    ASSERT_TRUE(rss_out.write(f));
+    std::this_thread::sleep_for(100ms);
+  }
+  std::this_thread::sleep_for(300ms);
+  track.signal(SIGTERM);
+  const auto st = track.wait(10s);
+  ASSERT_TRUE(st && WIFEXITED(*st) && WEXITSTATUS(*st) == 0) << track.log();
+  const std::string log = track.log();
+  fs::remove_all(dir);
+  EXPECT_NE(log.find("tilt estimate (sigma 0.1, the map's model_tilt_error)"), std::string::npos) << log;
+  EXPECT_NE(log.find("rx: carrier heading arrives"), std::string::npos) << log;
+  EXPECT_EQ(log.find("heading_unused"), std::string::npos) << log;
 }
 
 }  // namespace
