@@ -51,6 +51,19 @@ Eigen::Vector2d stop_and_go(double t) {
   }
   return c[4];
 }
+// One RSS frame of receiver rx at t_ns over leds (which it points into, not owns).
+vlp_RssFrame rss_frame(const char* rx, std::int64_t t_ns, std::vector<vlp_LedRss>& leds) {
+  vlp_RssFrame f{};
+  set_string(f.receiver_id, rx);
+  f.window_end_time_ns = t_ns;
+  f.sample_rate_hz = 33000.0;
+  f.window_samples = 3300;
+  f.leds._buffer = leds.data();
+  f.leds._length = f.leds._maximum = static_cast<std::uint32_t>(leds.size());
+  f.leds._release = false;
+  return f;
+}
+
 double heading(double t) { return std::min(3, static_cast<int>(std::fmod(t, kLapS) / 5.0)) * std::numbers::pi / 2.0; }
 
 TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
@@ -137,17 +150,7 @@ TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
       ASSERT_TRUE(send_heading("rx-told", heading(t) + 1.0, realtime_ns() - 10'000'000'000));
       std::this_thread::sleep_for(20ms);
     }
-    for (const char* rx : {"rx-told", "rx-blind"}) {
-      vlp_RssFrame f{};
-      set_string(f.receiver_id, rx);
-      f.window_end_time_ns = t_ns;
-      f.sample_rate_hz = 33000.0;
-      f.window_samples = 3300;
-      f.leds._buffer = leds.data();
-      f.leds._length = f.leds._maximum = static_cast<std::uint32_t>(leds.size());
-      f.leds._release = false;
-      ASSERT_TRUE(rss_out.write(f));
-    }
+    for (const char* rx : {"rx-told", "rx-blind"}) ASSERT_TRUE(rss_out.write(rss_frame(rx, t_ns, leds)));
     next += 50ms;
     while (Clock::now() < next) {
       drain();
@@ -228,15 +231,7 @@ TEST(TrackHeading, AMapsTiltErrorHasTheHeadingsUsed) {
       leds[i].rss = vlp::rss(map.leds[i], map.receiver.lambertian_order, {2.0, 2.5, map.receiver.height_m});
       leds[i].valid = true;
     }
-    vlp_RssFrame f{};
-    set_string(f.receiver_id, "rx");
-    f.window_end_time_ns = t0_ns + static_cast<std::int64_t>(k) * 100'000'000;
-    f.sample_rate_hz = 33000.0;
-    f.window_samples = 3300;
-    f.leds._buffer = leds.data();
-    f.leds._length = f.leds._maximum = static_cast<std::uint32_t>(leds.size());
-    f.leds._release = false;
-    ASSERT_TRUE(rss_out.write(f));
+    ASSERT_TRUE(rss_out.write(rss_frame("rx", t0_ns + static_cast<std::int64_t>(k) * 100'000'000, leds)));
     std::this_thread::sleep_for(100ms);
   }
   std::this_thread::sleep_for(300ms);
