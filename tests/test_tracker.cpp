@@ -131,6 +131,18 @@ RunStats run_triangle(const vlp::TrackerConfig& cfg, double rate_hz, std::uint64
 
 TEST(TrackerConfig, DefaultsAreValid) { EXPECT_NO_THROW(vlp::TrackerConfig{}.validate()); }
 
+TEST(TrackerConfig, TrackerSettingsAreValidated) {
+  const auto bad = [](auto set) {
+    vlp::TrackerConfig c;
+    set(c);
+    EXPECT_THROW(c.validate(), vlp::ConfigError);
+  };
+  bad([](vlp::TrackerConfig& c) { c.lost_after_frames = 0; });
+  bad([](vlp::TrackerConfig& c) { c.lost_probability = 1.0; });
+  bad([](vlp::TrackerConfig& c) { c.bent_tilt_probability = 0.0; });
+  bad([](vlp::TrackerConfig& c) { c.bent_tilt_probability = kNaN; });
+}
+
 TEST(TrackerConfig, ImmSettingsAreValidated) {
   const auto bad = [](auto set) {
     vlp::TrackerConfig c;
@@ -691,7 +703,9 @@ TEST(Tracker, FirstTrackStartsWhereAnInconsistentFixConverged) {
 // stands on the guess of a shadowed frame: an ambiguous fix the track did not weigh, or
 // one that dropped two lamps and kept three (one degree of freedom). With three lamps
 // shadowed, the track was ok 1.5 m off on 5 of 240 such frames; with two, on 3 more
-// through an ambiguous fix.
+// through an ambiguous fix. Nor, with two shadowed, an update whose fix dropped an
+// unshadowed lamp the track reads as predicted and tilted to fit the shadowed ones
+// (ok 1.8 m off on 5 of 240 frames, each a track estimating its tilt).
 TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
   const vlp::RoomMap map = vlp::paper_darkroom();
   for (const int lamps : {3, 2}) {
@@ -728,10 +742,8 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
                 lamps, fits_nowhere, ok, ok_far, shadowed, shadowed_ok_far, guessed_ok_far);
     EXPECT_EQ(ok, 0) << lamps;
     EXPECT_EQ(guessed_ok_far, 0) << lamps;
-    if (lamps == 3) {
-      ASSERT_GE(fits_nowhere, 20);
-      EXPECT_EQ(shadowed_ok_far, 0);
-    }
+    EXPECT_EQ(shadowed_ok_far, 0) << lamps;
+    if (lamps == 3) ASSERT_GE(fits_nowhere, 20);
   }
 }
 

@@ -41,7 +41,7 @@ TrackStep make_step(TrackStatus status, std::string message) {
   return step;
 }
 
-constexpr Eigen::Index kTilt = 4;  // index of tx in the 6-state filter
+constexpr Eigen::Index kTilt = Ekf::tilt_index;
 
 }  // namespace
 

@@ -47,7 +47,7 @@ Imm::Imm(RoomMap map, EkfConfig ekf, ImmConfig imm) : config_(checked(imm)) {
 }
 
 Eigen::Vector2d Imm::tilt() const {
-  if (models_.front().config().estimate_tilt) return s_.segment<2>(4);
+  if (models_.front().config().estimate_tilt) return s_.segment<2>(Ekf::tilt_index);
   return models_.front().tilt();
 }
 

@@ -18,6 +18,8 @@ void TrackerConfig::validate() const {
   if (lost_after_frames < 1) throw ConfigError("TrackerConfig", 0, "lost_after_frames", "must be >= 1");
   if (!(lost_probability > 0.0 && lost_probability < 1.0))
     throw ConfigError("TrackerConfig", 0, "lost_probability", "must be in (0, 1)");
+  if (!(bent_tilt_probability > 0.0 && bent_tilt_probability < 1.0))
+    throw ConfigError("TrackerConfig", 0, "bent_tilt_probability", "must be in (0, 1)");
   if (alsq.solve_height)
     throw ConfigError("TrackerConfig", 0, "alsq.solve_height", "the tracker positions in 2-D");
 }
@@ -231,10 +233,41 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     return out;
   }
 
+  // The LEDs left out of the update that the track's own gate, at its prediction, would
+  // not reject as low: the track does not confirm that they are blocked. And the
+  // prediction itself (the filter coasting, on a copy), whose tilt spread judges the
+  // update's turn of the tilt below.
+  bool unconfirmed_left_out = false;
+  std::optional<Imm> predicted;
+  if (config_.ekf.estimate_tilt) {
+    const Eigen::VectorXd none = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
+    for (Eigen::Index i = 0; i < n && !unconfirmed_left_out; ++i) {
+      if (!(std::isfinite(rss[i]) && rss[i] > 0.0) || std::isfinite(rss_ekf[i])) continue;
+      Imm probe = filter_;
+      Eigen::VectorXd alone = none;
+      alone[i] = rss[i];
+      const std::vector<std::size_t> low = probe.update(t_s, alone, ekf_sigma).gated_low;
+      unconfirmed_left_out = std::find(low.begin(), low.end(), static_cast<std::size_t>(i)) == low.end();
+    }
+    if (unconfirmed_left_out) {
+      predicted = filter_;
+      predicted->update(t_s, none);
+    }
+  }
+
   const std::optional<Eigen::Vector2d> start =
       fix.has_position() ? std::optional<Eigen::Vector2d>(fix.position_m.head<2>()) : std::nullopt;
   out.step = filter_.update(t_s, rss_ekf, ekf_sigma, start);
   TrackStep& st = out.step;
+  // The update's turn of the tilt against the prediction's spread of it (chi-square, 2 dof).
+  bool tilt_bent = false;
+  if (predicted && predicted->initialized() && filter_.initialized()) {
+    const Eigen::Vector2d d = filter_.tilt() - predicted->tilt();
+    const Eigen::LDLT<Eigen::Matrix2d> Ptt(
+        Eigen::Matrix2d(predicted->covariance().block<2, 2>(Ekf::tilt_index, Ekf::tilt_index)));
+    tilt_bent = Ptt.info() == Eigen::Success &&
+                d.dot(Ptt.solve(d)) > chi_square_quantile(config_.bent_tilt_probability, 2);
+  }
   if (st.status == TrackStatus::not_initialized) {  // a gap longer than max_dt_s
     if (fix.has_position())
       initialize(fix_for_ekf(), t_s, out, "re-initialised from the fix after a gap: " + st.message);
@@ -294,6 +327,14 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     st.status = TrackStatus::degraded;
     st.message = "the frame's fix dropped " + std::to_string(fix.dropped.size()) +
                  " LEDs and kept three: the update is not confirmed";
+  } else if (st.status == TrackStatus::ok && unconfirmed_left_out && tilt_bent) {
+    // The fix left out an LED that reads as the track predicts and the update turned the
+    // tilt beyond the prediction's spread to fit the rest: with two of five lamps
+    // shadowed, a fix dropped an unshadowed one and tilted 0.2 to fit the shadowed ones,
+    // 1.8 m off, and a young track at 1 Hz could not tell.
+    st.status = TrackStatus::degraded;
+    st.message = "the update turned the tilt to fit the LEDs the fix kept; the track does not find one it left out "
+                 "blocked";
   } else if (st.status == TrackStatus::ok && scaleless && static_cast<double>(factor_count_) < config_.noise.warmup_fixes) {
     // R's scale rests on a few fixes' variance factor: a chi-square sample of a few
     // degrees of freedom can be a tenth of the truth, and so can P.

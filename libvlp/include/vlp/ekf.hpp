@@ -157,6 +157,7 @@ class Ekf {
   // ln g of the common gain (estimate_gain), 0 otherwise; its index in the state.
   double log_gain() const { return config_.estimate_gain ? s_[gain_index()] : 0.0; }
   Eigen::Index gain_index() const { return config_.estimate_tilt ? 6 : 4; }
+  static constexpr Eigen::Index tilt_index = 4;  // of tx in the state (ty follows), when estimate_tilt
   Eigen::Vector3d normal() const;
   double time_s() const { return t_; }
   Eigen::Index dimension() const { return s_.size(); }

@@ -43,6 +43,10 @@ struct TrackerConfig {
   NoiseModelConfig noise;
   int lost_after_frames = 3;
   double lost_probability = 1e-4;  // false-alarm rate of the NIS and track-fix agreement tests
+  // False-alarm rate of the test on the update's turn of the tilt, made when the fix
+  // left out an LED the track does not find blocked (the update is then degraded).
+  // Lenient: a miss is an ok position metres off, a false alarm a degraded one.
+  double bent_tilt_probability = 0.05;
   bool constrain_to_room = true;   // keep the track inside the map's walls
   void validate() const;           // throws ConfigError(file "TrackerConfig", key)
 };
