@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -744,6 +745,56 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
     EXPECT_EQ(guessed_ok_far, 0) << lamps;
     EXPECT_EQ(shadowed_ok_far, 0) << lamps;
     if (lamps == 3) ASSERT_GE(fits_nowhere, 20);
+  }
+}
+
+// Partial shadows at random: 1-3 of the five lamps read at 10-50 % of their light every
+// 3rd-6th second of a 1 Hz walk, the tilt estimated (60 walks of 80 s). No frame of the
+// same walks without shadows is ok more than 0.5 m off. With shadows some are: a fix of
+// five LEDs whose tilt is free fits one or two dimmed lamps at a position 0.7-1.8 m away,
+// and the 1 s prediction cannot rule it out (README, "Partial shadows in simulation are
+// not always caught"). The track still vouches for fewer of them than the fixes do.
+TEST(Tracker, RandomPartialShadowsOnAWalk) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  for (const int lamps : {0, 1, 2, 3}) {
+    int shadowed = 0, track_far = 0, fix_far = 0, after_far = 0;
+    for (std::uint64_t seed = 100; seed < 160; ++seed) {
+      vlp::TrackerConfig cfg;
+      cfg.ekf.estimate_tilt = true;
+      vlp::Tracker tracker(map, cfg);
+      for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+      std::mt19937_64 rng(seed);
+      std::uniform_real_distribution<double> u(0.0, 1.0);
+      const int period = 3 + static_cast<int>(seed % 4);
+      for (int k = 0; k <= 80; ++k) {
+        const double t = k;
+        const Eigen::Vector2d truth = smooth_walk(std::fmod(t + static_cast<double>(seed), kSmoothWalkLength));
+        Eigen::VectorXd m = noisy_rss(map, truth, rng);
+        const bool shadow = lamps > 0 && k % period == 2;
+        if (shadow) {
+          std::array<int, 5> lamp{0, 1, 2, 3, 4};
+          std::shuffle(lamp.begin(), lamp.end(), rng);
+          for (int j = 0; j < lamps; ++j) m[lamp[static_cast<std::size_t>(j)]] *= 0.1 + 0.4 * u(rng);
+        }
+        const vlp::TrackerOutput out = tracker.step(t, m);
+        const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
+        if (!shadow) {
+          after_far += far_ok;
+          continue;
+        }
+        ++shadowed;
+        track_far += far_ok;
+        fix_far += out.fix.ok() && (out.fix.position_m.head<2>() - truth).norm() > 0.5;
+      }
+    }
+    std::printf("%d lamps shadowed: %d shadowed frames, the track ok > 0.5 m off on %d, the fix on %d; "
+                "%d frames without a shadow ok that far off\n",
+                lamps, shadowed, track_far, fix_far, after_far);
+    if (lamps == 0) {
+      EXPECT_EQ(after_far, 0);
+    } else {
+      EXPECT_LT(track_far, fix_far) << lamps;
+    }
   }
 }
 
