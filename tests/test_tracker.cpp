@@ -441,6 +441,64 @@ TEST(Tracker, NeesStaysInsideItsChiSquareBand) {
   EXPECT_LT(mean, 2.3);
 }
 
+// A common gain the EKF estimates (estimate_gain) is carried by that state; a map that
+// also gives its shared gain error (model_gain_error, as vlp calibrate measures it) must
+// not have it counted again in R. Monte Carlo walks as in NeesStaysInsideItsChiSquareBand,
+// at 2 Hz for 10 s, with every lamp's light times a common gain that follows the
+// filter's own Gauss-Markov model of it: the run-averaged position NEES must stay inside
+// its band. Counted twice, R and the covariance were too wide: a mean of 0.59, no step
+// inside the band (measured). On the field runs the track was then ok on 106 rows
+// instead of 132.
+TEST(Tracker, EstimatedGainIsNotInRTwice) {
+  vlp::RoomMap map = vlp::paper_darkroom();
+  map.receiver.model_gain_error = 0.05;
+  vlp::TrackerConfig cfg;
+  cfg.ekf.estimate_gain = true;
+  cfg.ekf.gain_sigma = map.receiver.model_gain_error;  // one world: the fix's prior of the gain is the state's spread
+  const double q = 0.1;  // the IMM's quiet model, as in NeesStaysInsideItsChiSquareBand
+  cfg.ekf.accel_noise_mps2 = q / cfg.imm.quiet_accel_factor;
+  cfg.ekf.initial_velocity_sigma_mps = 0.1;
+  cfg.constrain_to_room = false;
+  const int runs = 50, steps = 20;
+  const double dt = 0.5;
+  const double phi = std::exp(-dt / cfg.ekf.gain_tau_s);
+  std::vector<double> nees(steps, 0.0);
+  std::mt19937_64 rng(33);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (int run = 0; run < runs; ++run) {
+    vlp::Tracker tracker(map, cfg);
+    for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+    Eigen::Vector2d p{1.5, 3.5}, v{cfg.ekf.initial_velocity_sigma_mps * g(rng), cfg.ekf.initial_velocity_sigma_mps * g(rng)};
+    double log_gain = cfg.ekf.gain_sigma * g(rng);
+    for (int k = 0; k < steps; ++k) {
+      if (k > 0) {
+        for (int a = 0; a < 2; ++a) {
+          const double w1 = g(rng), w2 = g(rng), s = q * std::sqrt(dt);
+          p[a] += v[a] * dt + s * dt * (0.5 * w1 + w2 / std::sqrt(12.0));
+          v[a] += s * w1;
+        }
+        log_gain = phi * log_gain + cfg.ekf.gain_sigma * std::sqrt(1.0 - phi * phi) * g(rng);
+      }
+      const vlp::TrackerOutput out = tracker.step(k * dt, std::exp(log_gain) * noisy_rss(map, p, rng));
+      ASSERT_TRUE(out.have_track) << run << " " << k;
+      const Eigen::Vector2d e = out.position_m - p;
+      nees[static_cast<std::size_t>(k)] += e.dot(out.covariance.topLeftCorner<2, 2>().ldlt().solve(e)) / runs;
+    }
+  }
+  const double lo = 74.22 / runs, hi = 129.56 / runs;  // chi-square(100) / 50, 2.5 % and 97.5 %
+  int inside = 0;
+  double mean = 0.0;
+  for (const double x : nees) {
+    inside += x >= lo && x <= hi;
+    mean += x / steps;
+  }
+  std::printf("gain a state, the map's gain error 5 %%: run-averaged position NEES mean %.3f (2 expected), "
+              "%d of %d steps inside [%.2f, %.2f]\n", mean, inside, steps, lo, hi);
+  EXPECT_GE(inside, static_cast<int>(0.9 * steps));
+  EXPECT_GT(mean, 1.7);
+  EXPECT_LT(mean, 2.3);
+}
+
 }  // namespace
 
 // A receiver tilted 0.1 (about 6 degrees) to the right of a cart that drives the stop

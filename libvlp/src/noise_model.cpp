@@ -333,8 +333,8 @@ AlsqConfig model_error_alsq(AlsqConfig alsq, const RoomMap& map) {
 }
 
 Eigen::VectorXd shared_model_error(const RoomMap& map, const Eigen::Vector3d& position_m,
-                                   const Eigen::Vector3d& normal) {
-  const double g = map.receiver.model_gain_error, t = map.receiver.model_tilt_error;
+                                   const Eigen::Vector3d& normal, bool with_gain) {
+  const double g = with_gain ? map.receiver.model_gain_error : 0.0, t = map.receiver.model_tilt_error;
   const Eigen::Matrix<double, 3, 2> dn = slope_normal_jacobian(normal.x() / normal.z(), normal.y() / normal.z());
   Eigen::VectorXd out(static_cast<Eigen::Index>(map.leds.size()));
   for (std::size_t i = 0; i < map.leds.size(); ++i) {

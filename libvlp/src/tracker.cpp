@@ -119,16 +119,22 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   const Fix& fix = out.fix;
   ekf_sigma = fix_sigma;
   // The EKF takes R as diagonal: each LED's reading gets the shared components' share of
-  // its variance (noise_model.hpp) beside its own, at the fix or else at the track. They
-  // vary from survey row to row, faster than the EKF's own tilt and gain states follow.
+  // its variance (noise_model.hpp) beside its own, at the fix or else at the track. The
+  // tilt's varies from survey row to row, faster than the EKF's tilt states follow. The
+  // common gain's does not, where the EKF estimates it: that state's step at 1 Hz
+  // (gain_sigma sqrt(1 - phi^2), 2.5 % at the defaults) spans the 2-3 % row-to-row gain
+  // error the field runs' calibrations measure, and in R too it would count twice (on
+  // those runs the track was ok on 106 rows instead of 132, its error 0.073 m, not 0.071).
   const bool where = fix.has_position() || filter_.initialized();
-  const bool shared_error = map().receiver.model_gain_error > 0.0 || map().receiver.model_tilt_error > 0.0;
+  const bool with_gain = !config_.ekf.estimate_gain;
+  const bool shared_error =
+      (with_gain && map().receiver.model_gain_error > 0.0) || map().receiver.model_tilt_error > 0.0;
   if (!paper && shared_error && fix_sigma.size() == n && where) {
     const Eigen::Vector3d at = fix.has_position() ? fix.position_m
                                                   : Eigen::Vector3d(filter_.x_m(), filter_.y_m(), map().receiver.height_m);
     const Eigen::Vector2d tilt = fix.has_position() ? fix.tilt : filter_.tilt();
-    const Eigen::VectorXd shared = shared_model_error(map(), at,
-        tilt.allFinite() ? slope_normal(tilt.x(), tilt.y()) : map().receiver.normal);
+    const Eigen::VectorXd shared = shared_model_error(
+        map(), at, tilt.allFinite() ? slope_normal(tilt.x(), tilt.y()) : map().receiver.normal, with_gain);
     for (Eigen::Index i = 0; i < n; ++i)
       if (std::isfinite(shared[i]) && std::isfinite(fix_sigma[i]))
         ekf_sigma[i] = std::hypot(fix_sigma[i], shared[i] * rss[i]);

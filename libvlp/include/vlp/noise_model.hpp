@@ -133,10 +133,12 @@ AlsqConfig model_error_alsq(AlsqConfig alsq, const RoomMap& map);
 
 // Per map LED, the relative sigma the shared components add to an LED's reading at this
 // receiver position and normal, sqrt(sigma_g^2 + sigma_t^2 |J_i|^2): the diagonal of
-// their part of R, for an estimator that takes R as diagonal. NaN where the LED does
-// not reach the receiver.
+// their part of R, for an estimator that takes R as diagonal. sigma_g is the map's
+// model_gain_error, or 0 with_gain false (for an estimator that carries the common gain
+// as a state); sigma_t its model_tilt_error. NaN where the LED does not reach the
+// receiver.
 Eigen::VectorXd shared_model_error(const RoomMap& map, const Eigen::Vector3d& position_m,
-                                   const Eigen::Vector3d& normal);
+                                   const Eigen::Vector3d& normal, bool with_gain = true);
 
 // e_i per map LED: the map's model_error, or default_model_error where it has none
 // (NaN when that is negative: unknown).
