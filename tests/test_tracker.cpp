@@ -384,6 +384,34 @@ TEST(Tracker, BlockedLedDoesNotPullTheTrackAtOneHertz) {
   EXPECT_LT(track_sum, 1.5 * fix_sum);
 }
 
+// One step of a walk of white acceleration of density q^2, discretised exactly.
+void white_acceleration_step(Eigen::Vector2d& p, Eigen::Vector2d& v, double q, double dt,
+                             std::normal_distribution<double>& g, std::mt19937_64& rng) {
+  for (int a = 0; a < 2; ++a) {
+    const double w1 = g(rng), w2 = g(rng), s = q * std::sqrt(dt);
+    p[a] += v[a] * dt + s * dt * (0.5 * w1 + w2 / std::sqrt(12.0));
+    v[a] += s * w1;
+  }
+}
+
+// The run-averaged position NEES of 50 runs, step by step, against its 95 % band: times
+// 50 it is chi-square with 100 degrees of freedom when the covariance is honest
+// (quantiles 74.22 and 129.56).
+struct NeesBand {
+  double mean = 0.0;
+  int inside = 0;
+};
+NeesBand nees_band(const std::vector<double>& nees, int runs) {
+  EXPECT_EQ(runs, 50);
+  const double lo = 74.22 / runs, hi = 129.56 / runs;
+  NeesBand b;
+  for (const double x : nees) {
+    b.inside += x >= lo && x <= hi;
+    b.mean += x / static_cast<double>(nees.size());
+  }
+  return b;
+}
+
 TEST(Tracker, NeesStaysInsideItsChiSquareBand) {
   // Monte Carlo runs of a walk that follows the filter's own motion model (white
   // acceleration of the IMM's quiet model, Table II's Q; the manoeuvre model, 20 times
@@ -413,12 +441,7 @@ TEST(Tracker, NeesStaysInsideItsChiSquareBand) {
     Eigen::Vector2d p{1.5, 3.5}, v{cfg.ekf.initial_velocity_sigma_mps * g(rng), cfg.ekf.initial_velocity_sigma_mps * g(rng)};
     for (int k = 0; k < steps; ++k) {
       if (k > 0) {
-        // Exact discretisation of white acceleration of density q^2.
-        for (int a = 0; a < 2; ++a) {
-          const double w1 = g(rng), w2 = g(rng), s = q * std::sqrt(dt);
-          p[a] += v[a] * dt + s * dt * (0.5 * w1 + w2 / std::sqrt(12.0));
-          v[a] += s * w1;
-        }
+        white_acceleration_step(p, v, q, dt, g, rng);
       }
       const vlp::TrackerOutput out = tracker.step(k * dt, noisy_rss(map, p, rng));
       ASSERT_TRUE(out.have_track) << run << " " << k;
@@ -426,19 +449,12 @@ TEST(Tracker, NeesStaysInsideItsChiSquareBand) {
       nees[static_cast<std::size_t>(k)] += e.dot(out.covariance.topLeftCorner<2, 2>().ldlt().solve(e)) / runs;
     }
   }
-  // chi-square(100) / 50: 2.5 % and 97.5 % quantiles 74.22 / 50 and 129.56 / 50.
-  const double lo = 74.22 / runs, hi = 129.56 / runs;
-  int inside = 0;
-  double mean = 0.0;
-  for (const double x : nees) {
-    inside += x >= lo && x <= hi;
-    mean += x / steps;
-  }
-  std::printf("run-averaged position NEES: mean %.3f (2 expected), %d of %d steps inside [%.2f, %.2f]\n", mean,
-              inside, steps, lo, hi);
-  EXPECT_GE(inside, static_cast<int>(0.9 * steps));
-  EXPECT_GT(mean, 1.7);
-  EXPECT_LT(mean, 2.3);
+  const NeesBand band = nees_band(nees, runs);
+  std::printf("run-averaged position NEES: mean %.3f (2 expected), %d of %d steps inside its 95 %% band\n",
+              band.mean, band.inside, steps);
+  EXPECT_GE(band.inside, static_cast<int>(0.9 * steps));
+  EXPECT_GT(band.mean, 1.7);
+  EXPECT_LT(band.mean, 2.3);
 }
 
 // A common gain the EKF estimates (estimate_gain) is carried by that state; a map that
@@ -472,11 +488,7 @@ TEST(Tracker, EstimatedGainIsNotInRTwice) {
     double log_gain = cfg.ekf.gain_sigma * g(rng);
     for (int k = 0; k < steps; ++k) {
       if (k > 0) {
-        for (int a = 0; a < 2; ++a) {
-          const double w1 = g(rng), w2 = g(rng), s = q * std::sqrt(dt);
-          p[a] += v[a] * dt + s * dt * (0.5 * w1 + w2 / std::sqrt(12.0));
-          v[a] += s * w1;
-        }
+        white_acceleration_step(p, v, q, dt, g, rng);
         log_gain = phi * log_gain + cfg.ekf.gain_sigma * std::sqrt(1.0 - phi * phi) * g(rng);
       }
       const vlp::TrackerOutput out = tracker.step(k * dt, std::exp(log_gain) * noisy_rss(map, p, rng));
@@ -485,18 +497,12 @@ TEST(Tracker, EstimatedGainIsNotInRTwice) {
       nees[static_cast<std::size_t>(k)] += e.dot(out.covariance.topLeftCorner<2, 2>().ldlt().solve(e)) / runs;
     }
   }
-  const double lo = 74.22 / runs, hi = 129.56 / runs;  // chi-square(100) / 50, 2.5 % and 97.5 %
-  int inside = 0;
-  double mean = 0.0;
-  for (const double x : nees) {
-    inside += x >= lo && x <= hi;
-    mean += x / steps;
-  }
+  const NeesBand band = nees_band(nees, runs);
   std::printf("gain a state, the map's gain error 5 %%: run-averaged position NEES mean %.3f (2 expected), "
-              "%d of %d steps inside [%.2f, %.2f]\n", mean, inside, steps, lo, hi);
-  EXPECT_GE(inside, static_cast<int>(0.9 * steps));
-  EXPECT_GT(mean, 1.7);
-  EXPECT_LT(mean, 2.3);
+              "%d of %d steps inside its 95 %% band\n", band.mean, band.inside, steps);
+  EXPECT_GE(band.inside, static_cast<int>(0.9 * steps));
+  EXPECT_GT(band.mean, 1.7);
+  EXPECT_LT(band.mean, 2.3);
 }
 
 }  // namespace
