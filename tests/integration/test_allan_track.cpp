@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "process.hpp"
+#include "rss_frame.hpp"
 #include "vlp/alsq.hpp"
 #include "vlp/crlb.hpp"
 #include "vlp/map.hpp"
@@ -282,16 +283,7 @@ class Rig {
   };
 
   void send(const std::string& rx, std::int64_t t_ns, std::size_t n_leds) {
-    vlp_RssFrame f{};
-    set_string(f.receiver_id, rx);
-    f.window_end_time_ns = t_ns;
-    f.source_seq = static_cast<std::uint32_t>(k_);
-    f.sample_rate_hz = 33000.0;
-    f.window_samples = 3300;
-    f.leds._buffer = leds_.data();
-    f.leds._length = f.leds._maximum = static_cast<std::uint32_t>(n_leds);
-    f.leds._release = false;
-    rss_out_.write(f);
+    rss_out_.write(vlp::testing::rss_frame(rx, t_ns, leds_, static_cast<std::uint32_t>(k_), n_leds));
   }
 
   void drain() {

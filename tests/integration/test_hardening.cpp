@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "process.hpp"
+#include "rss_frame.hpp"
 #include "vlp/map.hpp"
 #include "vlp/sim.hpp"
 #include "vlp/svc/dds.hpp"
@@ -186,15 +187,7 @@ class Honest {
     if (record) sent_.push_back(t_ns);
   }
   void send_rss_as(const std::string& id, std::int64_t t_ns) {
-    vlp_RssFrame f{};
-    set_string(f.receiver_id, id);
-    f.window_end_time_ns = t_ns;
-    f.sample_rate_hz = 33000.0;
-    f.window_samples = 3300;
-    f.leds._buffer = leds_.data();
-    f.leds._length = f.leds._maximum = static_cast<std::uint32_t>(leds_.size());
-    f.leds._release = false;
-    ASSERT_TRUE(rss_out_.write(f));
+    ASSERT_TRUE(rss_out_.write(vlp::testing::rss_frame(id, t_ns, leds_)));
   }
   void send_block() {
     vlp_SampleBlock b{};

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "process.hpp"
+#include "rss_frame.hpp"
 #include "vlp/lambertian.hpp"
 #include "vlp/map.hpp"
 #include "vlp/svc/dds.hpp"
@@ -35,6 +36,7 @@ using vlp::svc::get_string;
 using vlp::svc::realtime_ns;
 using vlp::svc::set_string;
 using vlp::testing::Process;
+using vlp::testing::rss_frame;
 
 constexpr int kDomain = 185;
 constexpr double kLapS = 20.0;
@@ -51,19 +53,6 @@ Eigen::Vector2d stop_and_go(double t) {
   }
   return c[4];
 }
-// One RSS frame of receiver rx at t_ns over leds (which it points into, not owns).
-vlp_RssFrame rss_frame(const char* rx, std::int64_t t_ns, std::vector<vlp_LedRss>& leds) {
-  vlp_RssFrame f{};
-  set_string(f.receiver_id, rx);
-  f.window_end_time_ns = t_ns;
-  f.sample_rate_hz = 33000.0;
-  f.window_samples = 3300;
-  f.leds._buffer = leds.data();
-  f.leds._length = f.leds._maximum = static_cast<std::uint32_t>(leds.size());
-  f.leds._release = false;
-  return f;
-}
-
 double heading(double t) { return std::min(3, static_cast<int>(std::fmod(t, kLapS) / 5.0)) * std::numbers::pi / 2.0; }
 
 TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
