@@ -142,6 +142,8 @@ TEST(TrackerConfig, TrackerSettingsAreValidated) {
   bad([](vlp::TrackerConfig& c) { c.lost_probability = 1.0; });
   bad([](vlp::TrackerConfig& c) { c.bent_tilt_probability = 0.0; });
   bad([](vlp::TrackerConfig& c) { c.bent_tilt_probability = kNaN; });
+  bad([](vlp::TrackerConfig& c) { c.shadow_probability = 1.0; });
+  bad([](vlp::TrackerConfig& c) { c.shadow_probability = kNaN; });
 }
 
 TEST(TrackerConfig, ImmSettingsAreValidated) {
@@ -813,15 +815,18 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
 }
 
 // Partial shadows at random: 1-3 of the five lamps read at 10-50 % of their light every
-// 3rd-6th second of a 1 Hz walk, the tilt estimated (60 walks of 80 s). No frame of the
-// same walks without shadows is ok more than 0.5 m off. With shadows some are: a fix of
-// five LEDs whose tilt is free fits one or two dimmed lamps at a position 0.7-1.8 m away,
-// and the 1 s prediction cannot rule it out (README, "Partial shadows in simulation are
-// not always caught"). The track still vouches for fewer of them than the fixes do.
+// 3rd-6th second of a 1 Hz walk, the tilt estimated (60 walks of 80 s). A fix of five
+// LEDs whose tilt is free fits one or two dimmed lamps at a position 0.7-1.8 m away, and
+// the 1 s prediction cannot rule it out; the update that follows it is degraded when
+// reading one or two of its LEDs as shadowed fits the rest outside its ellipse, more than
+// 5 % likely (TrackerConfig::shadow_probability). Before that test the track was ok more
+// than 0.5 m off on 13 / 77 / 158 of the 1155 frames with 1 / 2 / 3 lamps shadowed; now
+// 1 / 6 / 44. Its price: of the walks without shadows the track is ok on 87.9 % of the
+// frames instead of 90.1 %, and none of them is ok that far off, either way.
 TEST(Tracker, RandomPartialShadowsOnAWalk) {
   const vlp::RoomMap map = vlp::paper_darkroom();
   for (const int lamps : {0, 1, 2, 3}) {
-    int shadowed = 0, track_far = 0, fix_far = 0, after_far = 0;
+    int shadowed = 0, track_far = 0, fix_far = 0, after_far = 0, clear = 0, clear_ok = 0;
     for (std::uint64_t seed = 100; seed < 160; ++seed) {
       vlp::TrackerConfig cfg;
       cfg.ekf.estimate_tilt = true;
@@ -843,6 +848,8 @@ TEST(Tracker, RandomPartialShadowsOnAWalk) {
         const vlp::TrackerOutput out = tracker.step(t, m);
         const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
         if (!shadow) {
+          ++clear;
+          clear_ok += out.step.status == vlp::TrackStatus::ok;
           after_far += far_ok;
           continue;
         }
@@ -852,12 +859,14 @@ TEST(Tracker, RandomPartialShadowsOnAWalk) {
       }
     }
     std::printf("%d lamps shadowed: %d shadowed frames, the track ok > 0.5 m off on %d, the fix on %d; "
-                "%d frames without a shadow ok that far off\n",
-                lamps, shadowed, track_far, fix_far, after_far);
+                "%d frames without a shadow ok that far off, %d of %d ok\n",
+                lamps, shadowed, track_far, fix_far, after_far, clear_ok, clear);
     if (lamps == 0) {
       EXPECT_EQ(after_far, 0);
+      EXPECT_GT(clear_ok, 0.85 * clear);
     } else {
       EXPECT_LT(track_far, fix_far) << lamps;
+      if (lamps <= 2) EXPECT_LE(track_far, 0.01 * shadowed) << lamps;
     }
   }
 }

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <utility>
 
 #include "vlp/config_error.hpp"
@@ -20,6 +21,8 @@ void TrackerConfig::validate() const {
     throw ConfigError("TrackerConfig", 0, "lost_probability", "must be in (0, 1)");
   if (!(bent_tilt_probability > 0.0 && bent_tilt_probability < 1.0))
     throw ConfigError("TrackerConfig", 0, "bent_tilt_probability", "must be in (0, 1)");
+  if (!(shadow_probability > 0.0 && shadow_probability < 1.0))
+    throw ConfigError("TrackerConfig", 0, "shadow_probability", "must be in (0, 1)");
   if (alsq.solve_height)
     throw ConfigError("TrackerConfig", 0, "alsq.solve_height", "the tracker positions in 2-D");
 }
@@ -263,6 +266,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
 
   const std::optional<Eigen::Vector2d> start =
       fix.has_position() ? std::optional<Eigen::Vector2d>(fix.position_m.head<2>()) : std::nullopt;
+  const Imm before = filter_;
   out.step = filter_.update(t_s, rss_ekf, ekf_sigma, start);
   TrackStep& st = out.step;
   // The update's turn of the tilt against the prediction's spread of it (chi-square, 2 dof).
@@ -341,6 +345,18 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     st.status = TrackStatus::degraded;
     st.message = "the update turned the tilt to fit the LEDs the fix kept; the track does not find one it left out "
                  "blocked";
+  } else if (const ShadowRival r = st.status == TrackStatus::ok ? shadow_rival(before, t_s, rss, rss_ekf, ekf_sigma, st)
+                                                                  : ShadowRival{};
+             !r.shadowed.empty()) {
+    // Read as shadowed, one or two of the LEDs the update used let the rest fit a place
+    // outside its ellipse: with one or two of five lamps shadowed the update fitted all
+    // of them 0.7-1.7 m off, and at 1 Hz the walking model could not tell.
+    st.status = TrackStatus::degraded;
+    std::string ids;
+    for (const std::size_t j : r.shadowed) ids += (ids.empty() ? "" : " and ") + map().leds[j].id;
+    char away[96];
+    std::snprintf(away, sizeof away, " %.2f m away (probability %.2f)", r.distance_m, r.probability);
+    st.message = "read as shadowed, " + ids + " let the others fit" + away + ": the update is not confirmed";
   } else if (st.status == TrackStatus::ok && scaleless && static_cast<double>(factor_count_) < config_.noise.warmup_fixes) {
     // R's scale rests on a few fixes' variance factor: a chi-square sample of a few
     // degrees of freedom can be a tenth of the truth, and so can P.
@@ -349,6 +365,71 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   }
   finish();
   return out;
+}
+
+Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const Eigen::VectorXd& rss,
+                                          const Eigen::VectorXd& rss_ekf, const Eigen::VectorXd& sigma,
+                                          const TrackStep& st) const {
+  const auto n = static_cast<Eigen::Index>(map().leds.size());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::size_t> used;
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (std::isfinite(rss_ekf[i]) && rss_ekf[i] > 0.0 &&
+        std::find(st.gated.begin(), st.gated.end(), static_cast<std::size_t>(i)) == st.gated.end())
+      used.push_back(static_cast<std::size_t>(i));
+  const Eigen::Vector2d x(filter_.x_m(), filter_.y_m());
+  const Eigen::LDLT<Eigen::Matrix2d> P(Eigen::Matrix2d(filter_.covariance().topLeftCorner<2, 2>()));
+  const std::size_t m = used.size();
+  if (P.info() != Eigen::Success || m < 3) return {};
+  const double outside = chi_square_quantile(0.05, 2);  // the update's 95 % ellipse
+  const double prior_log_odds = std::log(config_.shadow_probability / (1.0 - config_.shadow_probability));
+  const double doubt_log_odds = std::log(0.05 / 0.95);
+  ShadowRival best;
+  double best_log_odds = doubt_log_odds;
+  for (std::size_t a = 0; a < m; ++a)
+    for (std::size_t b = a; b < m; ++b) {  // S = {a} when b == a, else {a, b}
+      std::vector<std::size_t> S{used[a]};
+      if (b != a) S.push_back(used[b]);
+      if (m - S.size() < 2) continue;
+      // H1: the LEDs in S are shadowed, the rest as the model says. Its update from the
+      // rest must pass the NIS bound, and lie outside the update's ellipse to matter.
+      Imm rival = before;
+      Eigen::VectorXd rest = rss_ekf, only = Eigen::VectorXd::Constant(n, nan);
+      for (const std::size_t j : S) {
+        rest[static_cast<Eigen::Index>(j)] = nan;
+        only[static_cast<Eigen::Index>(j)] = rss[static_cast<Eigen::Index>(j)];
+      }
+      const TrackStep rs = rival.update(t_s, rest, sigma);
+      const auto kept = static_cast<int>(m - S.size());
+      if (rs.leds_used != kept || rs.nis > nis_limit_[static_cast<std::size_t>(kept)]) continue;
+      const Eigen::Vector2d d = Eigen::Vector2d(rival.x_m(), rival.y_m()) - x;
+      if (d.dot(P.solve(d)) <= outside) continue;
+      // A shadow only takes light away: each LED in S must read below the rival's
+      // prediction h_j, and under H1 its reading is uniform on [0, h_j] (density 1/h_j).
+      const Eigen::Vector3d p(rival.x_m(), rival.y_m(), map().receiver.height_m);
+      const Eigen::Vector2d tilt = rival.tilt();
+      const Eigen::Vector3d normal = tilt.allFinite() ? slope_normal(tilt.x(), tilt.y()) : map().receiver.normal;
+      double log_h = 0.0;
+      bool below = true;
+      for (const std::size_t j : S) {
+        const double h =
+            std::exp(rival.log_gain()) * vlp::rss(map().leds[j], map().receiver.lambertian_order, p, normal);
+        below = below && h > 0.0 && rss[static_cast<Eigen::Index>(j)] < h;
+        log_h += std::log(h);
+      }
+      if (!below) continue;
+      // H0, all LEDs as the model says: S's readings given the rest, p(z_S | z_rest), the
+      // rival updated with S alone (its Laplace log density, ekf.cpp). Posterior log odds
+      // of H1 against H0 under the prior that each LED is shadowed with shadow_probability:
+      Imm probe = rival;
+      const double log_h0 = probe.update(t_s, only, sigma).log_likelihood;
+      const double log_odds = static_cast<double>(S.size()) * prior_log_odds - log_h - log_h0;
+      if (log_odds > best_log_odds) {
+        best_log_odds = log_odds;
+        best = {S, d.norm(), 1.0 / (1.0 + std::exp(-log_odds))};
+      }
+    }
+  return best;
 }
 
 }  // namespace vlp

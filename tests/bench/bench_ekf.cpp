@@ -1,4 +1,5 @@
-// Cost of one EKF step (predict + per-LED gate + joint update) in the paper's room.
+// Cost of one EKF step (predict + per-LED gate + joint update) in the paper's room, and
+// of one tracker frame (the ALSQ fix, the IMM update and the tracker's checks on it).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -8,6 +9,7 @@
 #include "vlp/ekf.hpp"
 #include "vlp/lambertian.hpp"
 #include "vlp/map.hpp"
+#include "vlp/tracker.hpp"
 
 namespace {
 
@@ -55,5 +57,27 @@ void BM_EkfStep(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_EkfStep)->Arg(5)->Arg(3)->Arg(1)->ArgName("leds");
+
+void BM_TrackerStep(benchmark::State& state) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  const Eigen::VectorXd sigma = (Eigen::VectorXd(5) << 0.0004, 0.001, 0.0002, 0.002, 0.0006).finished();
+  const auto ms = measurements(map, sigma, static_cast<int>(state.range(0)));
+  vlp::Tracker tracker(map, vlp::TrackerConfig{});
+  for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, sigma[static_cast<Eigen::Index>(i)]);
+  std::size_t k = 0;
+  double t = 0.0;
+  for (auto _ : state) {
+    t += 0.1;
+    benchmark::DoNotOptimize(tracker.step(t, ms[k]));
+    k = (k + 1) % ms.size();
+    if (k == 0) {
+      state.PauseTiming();
+      tracker.restart();
+      state.ResumeTiming();
+    }
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_TrackerStep)->Arg(5)->Arg(3)->ArgName("leds");
 
 }  // namespace

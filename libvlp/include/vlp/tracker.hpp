@@ -47,6 +47,11 @@ struct TrackerConfig {
   // left out an LED the track does not find blocked (the update is then degraded).
   // Lenient: a miss is an ok position metres off, a false alarm a degraded one.
   double bent_tilt_probability = 0.05;
+  // Prior probability that an LED's light is shadowed in a frame (a person or a cart
+  // between lamp and receiver). An ok update is degraded when, under this prior, the
+  // frame's readings make it more than 5 % likely that one or two of its LEDs were
+  // shadowed and the receiver lies outside the update's 95 % ellipse (Tracker::step).
+  double shadow_probability = 0.05;
   bool constrain_to_room = true;   // keep the track inside the map's walls
   void validate() const;           // throws ConfigError(file "TrackerConfig", key)
 };
@@ -98,6 +103,15 @@ class Tracker {
 
  private:
   Eigen::VectorXd white_sigma(const Eigen::VectorXd& row_sigma) const;
+  // The likeliest explanation of this frame by one or two shadowed LEDs that puts the
+  // receiver outside the update's 95 % ellipse and is more than 5 % likely (none: empty).
+  struct ShadowRival {
+    std::vector<std::size_t> shadowed;
+    double distance_m = 0.0;
+    double probability = 0.0;
+  };
+  ShadowRival shadow_rival(const Imm& before, double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& rss_ekf,
+                           const Eigen::VectorXd& sigma, const TrackStep& st) const;
   void initialize(const Fix& fix, double t_s, TrackerOutput& out, const std::string& why);
 
   TrackerConfig config_;
