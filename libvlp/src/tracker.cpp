@@ -189,16 +189,12 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   const bool weighed = !fix.suspects.empty() && fix.dropped.size() == 1 && filter_.initialized();
   if (weighed) {
     const double dt = std::max(0.0, t_s - filter_.time_s());
-    const Eigen::Vector3d p(filter_.x_m() + filter_.vx_mps() * dt, filter_.y_m() + filter_.vy_mps() * dt,
-                            map().receiver.height_m);
-    const Eigen::Vector2d tilt = filter_.tilt();
-    const Eigen::Vector3d normal = tilt.allFinite() ? slope_normal(tilt.x(), tilt.y()) : map().receiver.normal;
+    const Eigen::Vector2d predicted(filter_.x_m() + filter_.vx_mps() * dt, filter_.y_m() + filter_.vy_mps() * dt);
     std::size_t lowest = n;
     double lowest_z = 0.0;
     for (const std::size_t j : fix.suspects) {
       const auto k = static_cast<Eigen::Index>(j);
-      const double h = std::exp(filter_.log_gain()) *
-                       vlp::rss(map().leds[j], map().receiver.lambertian_order, p, normal);
+      const double h = model_rss(filter_, j, predicted);
       const double s = ekf_sigma.size() == n && std::isfinite(ekf_sigma[k]) && ekf_sigma[k] > 0.0 ? ekf_sigma[k] : h;
       const double z = s > 0.0 ? (rss[k] - h) / s : 0.0;
       if (z < lowest_z) lowest = j, lowest_z = z;
@@ -367,6 +363,13 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   return out;
 }
 
+double Tracker::model_rss(const Imm& f, std::size_t led, const Eigen::Vector2d& xy) const {
+  const Eigen::Vector2d tilt = f.tilt();
+  const Eigen::Vector3d normal = tilt.allFinite() ? slope_normal(tilt.x(), tilt.y()) : map().receiver.normal;
+  return std::exp(f.log_gain()) * vlp::rss(map().leds[led], map().receiver.lambertian_order,
+                                           {xy.x(), xy.y(), map().receiver.height_m}, normal);
+}
+
 Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const Eigen::VectorXd& rss,
                                           const Eigen::VectorXd& rss_ekf, const Eigen::VectorXd& sigma,
                                           const TrackStep& st) const {
@@ -406,14 +409,10 @@ Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const 
       if (d.dot(P.solve(d)) <= outside) continue;
       // A shadow only takes light away: each LED in S must read below the rival's
       // prediction h_j, and under H1 its reading is uniform on [0, h_j] (density 1/h_j).
-      const Eigen::Vector3d p(rival.x_m(), rival.y_m(), map().receiver.height_m);
-      const Eigen::Vector2d tilt = rival.tilt();
-      const Eigen::Vector3d normal = tilt.allFinite() ? slope_normal(tilt.x(), tilt.y()) : map().receiver.normal;
       double log_h = 0.0;
       bool below = true;
       for (const std::size_t j : S) {
-        const double h =
-            std::exp(rival.log_gain()) * vlp::rss(map().leds[j], map().receiver.lambertian_order, p, normal);
+        const double h = model_rss(rival, j, {rival.x_m(), rival.y_m()});
         below = below && h > 0.0 && rss[static_cast<Eigen::Index>(j)] < h;
         log_h += std::log(h);
       }

@@ -103,6 +103,8 @@ class Tracker {
 
  private:
   Eigen::VectorXd white_sigma(const Eigen::VectorXd& row_sigma) const;
+  // The RSS the channel model gives map LED led at xy, under f's tilt and common gain.
+  double model_rss(const Imm& f, std::size_t led, const Eigen::Vector2d& xy) const;
   // The likeliest explanation of this frame by one or two shadowed LEDs that puts the
   // receiver outside the update's 95 % ellipse and is more than 5 % likely (none: empty).
   struct ShadowRival {
