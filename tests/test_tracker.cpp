@@ -818,11 +818,12 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
 // 3rd-6th second of a 1 Hz walk, the tilt estimated (60 walks of 80 s). A fix of five
 // LEDs whose tilt is free fits one or two dimmed lamps at a position 0.7-1.8 m away, and
 // the 1 s prediction cannot rule it out; the update that follows it is degraded when
-// reading one or two of its LEDs as shadowed fits the rest outside its ellipse, more than
-// 5 % likely (TrackerConfig::shadow_probability). Before that test the track was ok more
-// than 0.5 m off on 13 / 77 / 158 of the 1155 frames with 1 / 2 / 3 lamps shadowed; now
-// 1 / 6 / 44. Its price: of the walks without shadows the track is ok on 87.9 % of the
-// frames instead of 90.1 %, and none of them is ok that far off, either way.
+// reading one or two of its LEDs as shadowed fits the rest outside its ellipse, and the
+// position's sigma over both hypotheses, at their posterior probabilities, exceeds
+// max_ok_sigma_m (TrackerConfig::shadow_probability). Before that test the track was ok
+// more than 0.5 m off on 13 / 77 / 158 of the 1155 frames with 1 / 2 / 3 lamps shadowed;
+// now 1 / 10 / 36. Its price: of the walks without shadows the track is ok on 89.4 % of
+// the frames instead of 90.1 %, and none of them is ok that far off, either way.
 TEST(Tracker, RandomPartialShadowsOnAWalk) {
   const vlp::RoomMap map = vlp::paper_darkroom();
   for (const int lamps : {0, 1, 2, 3}) {

@@ -1,6 +1,7 @@
 #include "vlp/tracker.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -345,14 +346,17 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
                                                                   : ShadowRival{};
              !r.shadowed.empty()) {
     // Read as shadowed, one or two of the LEDs the update used let the rest fit a place
-    // outside its ellipse: with one or two of five lamps shadowed the update fitted all
-    // of them 0.7-1.7 m off, and at 1 Hz the walking model could not tell.
+    // far enough, and likely enough, that the position's sigma over both is beyond
+    // max_ok_sigma_m: with one or two of five lamps shadowed the update fitted all of
+    // them 0.7-1.7 m off, and at 1 Hz the walking model could not tell.
     st.status = TrackStatus::degraded;
     std::string ids;
     for (const std::size_t j : r.shadowed) ids += (ids.empty() ? "" : " and ") + map().leds[j].id;
-    char away[96];
-    std::snprintf(away, sizeof away, " %.2f m away (probability %.2f)", r.distance_m, r.probability);
-    st.message = "read as shadowed, " + ids + " let the others fit" + away + ": the update is not confirmed";
+    char why[160];
+    std::snprintf(why, sizeof why,
+                  " let the others fit %.2f m away (probability %.2f): the position sigma over both is %.2f m",
+                  r.distance_m, r.probability, r.sigma_m);
+    st.message = "read as shadowed, " + ids + why;
   } else if (st.status == TrackStatus::ok && scaleless && static_cast<double>(factor_count_) < config_.noise.warmup_fixes) {
     // R's scale rests on a few fixes' variance factor: a chi-square sample of a few
     // degrees of freedom can be a tenth of the truth, and so can P.
@@ -386,9 +390,8 @@ Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const 
   if (P.info() != Eigen::Success || m < 3) return {};
   const double outside = chi_square_quantile(0.05, 2);  // the update's 95 % ellipse
   const double prior_log_odds = std::log(config_.shadow_probability / (1.0 - config_.shadow_probability));
-  const double doubt_log_odds = std::log(0.05 / 0.95);
   ShadowRival best;
-  double best_log_odds = doubt_log_odds;
+  best.sigma_m = config_.ekf.max_ok_sigma_m;
   for (std::size_t a = 0; a < m; ++a)
     for (std::size_t b = a; b < m; ++b) {  // S = {a} when b == a, else {a, b}
       std::vector<std::size_t> S{used[a]};
@@ -423,10 +426,13 @@ Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const 
       Imm probe = rival;
       const double log_h0 = probe.update(t_s, only, sigma).log_likelihood;
       const double log_odds = static_cast<double>(S.size()) * prior_log_odds - log_h - log_h0;
-      if (log_odds > best_log_odds) {
-        best_log_odds = log_odds;
-        best = {S, d.norm(), 1.0 / (1.0 + std::exp(-log_odds))};
-      }
+      const double w = 1.0 / (1.0 + std::exp(-log_odds));
+      // The position's covariance over both hypotheses (the moment-matched mixture).
+      const Eigen::Matrix2d mix = (1.0 - w) * Eigen::Matrix2d(filter_.covariance().topLeftCorner<2, 2>()) +
+                                  w * Eigen::Matrix2d(rival.covariance().topLeftCorner<2, 2>()) +
+                                  w * (1.0 - w) * d * d.transpose();
+      const double sigma_m = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(mix).eigenvalues().maxCoeff());
+      if (sigma_m > best.sigma_m) best = {S, d.norm(), w, sigma_m};
     }
   return best;
 }

@@ -48,9 +48,9 @@ struct TrackerConfig {
   // Lenient: a miss is an ok position metres off, a false alarm a degraded one.
   double bent_tilt_probability = 0.05;
   // Prior probability that an LED's light is shadowed in a frame (a person or a cart
-  // between lamp and receiver). An ok update is degraded when, under this prior, the
-  // frame's readings make it more than 5 % likely that one or two of its LEDs were
-  // shadowed and the receiver lies outside the update's 95 % ellipse (Tracker::step).
+  // between lamp and receiver). An ok update is degraded when reading one or two of its
+  // LEDs as shadowed fits the rest outside its 95 % ellipse, and the position's sigma
+  // over both hypotheses, each at its posterior probability, exceeds max_ok_sigma_m.
   double shadow_probability = 0.05;
   bool constrain_to_room = true;   // keep the track inside the map's walls
   void validate() const;           // throws ConfigError(file "TrackerConfig", key)
@@ -105,12 +105,14 @@ class Tracker {
   Eigen::VectorXd white_sigma(const Eigen::VectorXd& row_sigma) const;
   // The RSS the channel model gives map LED led at xy, under f's tilt and common gain.
   double model_rss(const Imm& f, std::size_t led, const Eigen::Vector2d& xy) const;
-  // The likeliest explanation of this frame by one or two shadowed LEDs that puts the
-  // receiver outside the update's 95 % ellipse and is more than 5 % likely (none: empty).
+  // Of the explanations of this frame by one or two shadowed LEDs that put the receiver
+  // outside the update's 95 % ellipse, the one that widens the position's sigma most
+  // beyond max_ok_sigma_m, weighed by its posterior probability (none: empty).
   struct ShadowRival {
     std::vector<std::size_t> shadowed;
     double distance_m = 0.0;
     double probability = 0.0;
+    double sigma_m = 0.0;  // the position's largest sigma over both hypotheses
   };
   ShadowRival shadow_rival(const Imm& before, double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& rss_ekf,
                            const Eigen::VectorXd& sigma, const TrackStep& st) const;
