@@ -103,10 +103,11 @@ Eigen::Vector3d Ekf::normal() const {
   return config_.estimate_tilt ? slope_normal(s_[kTilt], s_[kTilt + 1]) : map_.receiver.normal;
 }
 
-double Ekf::position_sigma_m() const {
-  const Eigen::Matrix2d Pp = P_.topLeftCorner<2, 2>();
-  return std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(Pp).eigenvalues().maxCoeff()));
+double largest_sigma_m(const Eigen::Matrix2d& P) {
+  return std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(P).eigenvalues().maxCoeff()));
 }
+
+double Ekf::position_sigma_m() const { return largest_sigma_m(P_.topLeftCorner<2, 2>()); }
 
 void Ekf::initialize(const Fix& fix, double t_s) {
   const Eigen::Vector2d p = fix.position_m.head<2>();

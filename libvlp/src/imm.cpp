@@ -1,6 +1,5 @@
 #include "vlp/imm.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -51,10 +50,7 @@ Eigen::Vector2d Imm::tilt() const {
   return models_.front().tilt();
 }
 
-double Imm::position_sigma_m() const {
-  const Eigen::Matrix2d Pp = P_.topLeftCorner<2, 2>();
-  return std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(Pp).eigenvalues().maxCoeff()));
-}
+double Imm::position_sigma_m() const { return largest_sigma_m(P_.topLeftCorner<2, 2>()); }
 
 void Imm::initialize(const Fix& fix, double t_s) {
   for (Ekf& m : models_) m.initialize(fix, t_s);

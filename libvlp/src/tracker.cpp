@@ -1,7 +1,6 @@
 #include "vlp/tracker.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -431,7 +430,7 @@ Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const 
       const Eigen::Matrix2d mix = (1.0 - w) * Eigen::Matrix2d(filter_.covariance().topLeftCorner<2, 2>()) +
                                   w * Eigen::Matrix2d(rival.covariance().topLeftCorner<2, 2>()) +
                                   w * (1.0 - w) * d * d.transpose();
-      const double sigma_m = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(mix).eigenvalues().maxCoeff());
+      const double sigma_m = largest_sigma_m(mix);
       if (sigma_m > best.sigma_m) best = {S, d.norm(), w, sigma_m};
     }
   return best;

@@ -96,6 +96,9 @@ struct TrackStep {
   std::string message;
 };
 
+// Largest standard deviation of a 2-D position covariance: sqrt of its largest eigenvalue.
+double largest_sigma_m(const Eigen::Matrix2d& P);
+
 class Ekf {
  public:
   // At most 7 states (position, velocity, tilt, log gain): no heap allocation per step.
