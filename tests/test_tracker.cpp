@@ -144,6 +144,8 @@ TEST(TrackerConfig, TrackerSettingsAreValidated) {
   bad([](vlp::TrackerConfig& c) { c.bent_tilt_probability = kNaN; });
   bad([](vlp::TrackerConfig& c) { c.shadow_probability = 1.0; });
   bad([](vlp::TrackerConfig& c) { c.shadow_probability = kNaN; });
+  bad([](vlp::TrackerConfig& c) { c.confirm_probability = 0.0; });
+  bad([](vlp::TrackerConfig& c) { c.confirm_probability = kNaN; });
 }
 
 TEST(TrackerConfig, ImmSettingsAreValidated) {
@@ -868,6 +870,62 @@ TEST(Tracker, RandomPartialShadowsOnAWalk) {
     } else {
       EXPECT_LT(track_far, fix_far) << lamps;
       if (lamps <= 2) EXPECT_LE(track_far, 0.01 * shadowed) << lamps;
+    }
+  }
+}
+
+// The same at 10 Hz with each shadow lasting its second: the same lamps stay dimmed
+// for ten frames, each at a new depth. Over those frames the readings pull the track
+// and its tilt off a step at a time, and each step, judged against a state already
+// moved, passes the tests or fails them in turn. With two lamps shadowed the track was
+// ok more than 0.5 m off on 224 of these 3760 shadowed frames (6.0 %), and on 10 frames
+// after the shadows. A track degraded for what may be wrong now stays degraded until a
+// clean fix agrees with it (TrackerConfig::confirm_probability): 83 (2.2 %) and 1.
+TEST(Tracker, ShadowsLastingASecondAtTenHertz) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  for (const int lamps : {0, 2}) {
+    int shadowed = 0, track_far = 0, after_far = 0, clear = 0, clear_ok = 0, unconfirmed = 0;
+    for (std::uint64_t seed = 100; seed < 120; ++seed) {
+      vlp::TrackerConfig cfg;
+      cfg.ekf.estimate_tilt = true;
+      vlp::Tracker tracker(map, cfg);
+      for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+      std::mt19937_64 rng(seed);
+      std::uniform_real_distribution<double> u(0.0, 1.0);
+      const int period = 3 + static_cast<int>(seed % 4);
+      std::array<int, 5> lamp{0, 1, 2, 3, 4};
+      for (int k = 0; k <= 800; ++k) {
+        const double t = 0.1 * k;
+        const int second = k / 10;
+        const Eigen::Vector2d truth = smooth_walk(std::fmod(t + static_cast<double>(seed), kSmoothWalkLength));
+        Eigen::VectorXd m = noisy_rss(map, truth, rng);
+        const bool shadow = lamps > 0 && second % period == 2;
+        if (shadow) {
+          if (k % 10 == 0) std::shuffle(lamp.begin(), lamp.end(), rng);
+          for (int j = 0; j < lamps; ++j) m[lamp[static_cast<std::size_t>(j)]] *= 0.1 + 0.4 * u(rng);
+        }
+        const vlp::TrackerOutput out = tracker.step(t, m);
+        const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
+        unconfirmed += out.step.message.rfind("not confirmed by a fix since: ", 0) == 0;
+        if (!shadow) {
+          ++clear;
+          clear_ok += out.step.status == vlp::TrackStatus::ok;
+          after_far += far_ok;
+          continue;
+        }
+        ++shadowed;
+        track_far += far_ok;
+      }
+    }
+    std::printf("%d lamps shadowed: %d shadowed frames, the track ok > 0.5 m off on %d; %d frames without a "
+                "shadow ok that far off, %d of %d ok; %d updates not confirmed\n",
+                lamps, shadowed, track_far, after_far, clear_ok, clear, unconfirmed);
+    EXPECT_LE(after_far, 0.0005 * clear) << lamps;
+    if (lamps == 0) {
+      EXPECT_GT(clear_ok, 0.99 * clear);
+    } else {
+      EXPECT_GT(unconfirmed, 0);
+      EXPECT_LE(track_far, 0.035 * shadowed);
     }
   }
 }

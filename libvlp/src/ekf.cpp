@@ -546,13 +546,17 @@ TrackStep Ekf::update(double t_s, const Eigen::VectorXd& rss, const Eigen::Vecto
   return step;
 }
 
+bool tilt_beyond_prior(const EkfConfig& config, const Eigen::Vector2d& tilt) {
+  const double bound = -2.0 * std::log(config.tilt_ok_probability);  // chi-square quantile, 2 dof
+  return config.estimate_tilt && tilt.allFinite() && tilt.squaredNorm() / (config.tilt_sigma * config.tilt_sigma) > bound;
+}
+
 std::string not_ok_reason(const EkfConfig& config, int leds_used, double position_sigma_m,
                           const Eigen::Vector2d& tilt) {
   if (leds_used < 3) return "updated from " + std::to_string(leds_used) + " LED" + (leds_used == 1 ? "" : "s");
   if (!(position_sigma_m <= config.max_ok_sigma_m))
     return "position sigma " + std::to_string(position_sigma_m) + " m above max_ok_sigma_m";
-  const double bound = -2.0 * std::log(config.tilt_ok_probability);  // chi-square quantile, 2 dof
-  if (config.estimate_tilt && tilt.allFinite() && tilt.squaredNorm() / (config.tilt_sigma * config.tilt_sigma) > bound)
+  if (tilt_beyond_prior(config, tilt))
     return "tilt slope " + std::to_string(tilt.norm()) + " beyond its prior (tilt_sigma " +
            std::to_string(config.tilt_sigma) + ", tilt_ok_probability): the model is bent to fit";
   return "";

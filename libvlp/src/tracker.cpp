@@ -23,6 +23,8 @@ void TrackerConfig::validate() const {
     throw ConfigError("TrackerConfig", 0, "bent_tilt_probability", "must be in (0, 1)");
   if (!(shadow_probability > 0.0 && shadow_probability < 1.0))
     throw ConfigError("TrackerConfig", 0, "shadow_probability", "must be in (0, 1)");
+  if (!(confirm_probability > 0.0 && confirm_probability < 1.0))
+    throw ConfigError("TrackerConfig", 0, "confirm_probability", "must be in (0, 1)");
   if (alsq.solve_height)
     throw ConfigError("TrackerConfig", 0, "alsq.solve_height", "the tracker positions in 2-D");
 }
@@ -58,6 +60,7 @@ Tracker::Tracker(RoomMap map, TrackerConfig config)
       allan_sigma_(Eigen::VectorXd::Constant(static_cast<Eigen::Index>(map.leds.size()),
                                              std::numeric_limits<double>::quiet_NaN())) {
   disagree_chi2_ = chi_square_quantile(config_.lost_probability, 2);
+  confirm_chi2_ = chi_square_quantile(config_.confirm_probability, 2);
   nis_limit_.assign(map.leds.size() + 1, 0.0);
   for (std::size_t k = 1; k <= map.leds.size(); ++k)
     nis_limit_[k] = chi_square_quantile(config_.lost_probability, static_cast<int>(k));
@@ -71,6 +74,7 @@ void Tracker::set_noise_sigma(std::size_t led, double sigma) {
 void Tracker::restart() {
   filter_ = Imm(map(), config_.ekf, config_.imm);
   gated_run_ = nis_run_ = disagree_run_ = any_run_ = 0;
+  unconfirmed_.clear();
 }
 
 Eigen::VectorXd Tracker::white_sigma(const Eigen::VectorXd& row_sigma) const {
@@ -95,6 +99,12 @@ void Tracker::initialize(const Fix& fix, double t_s, TrackerOutput& out, const s
   out.step.status = TrackStatus::reset;
   out.step.leds_used = static_cast<int>(fix.used.size());
   out.step.message = why;
+  // A fix that dropped LEDs may have dropped the wrong ones (during a shadow at 10 Hz,
+  // the track was re-initialised 1-1.5 m off from such fixes).
+  if (fix.status == FixStatus::ok)
+    unconfirmed_.clear();
+  else
+    unconfirmed_ = "started from a fix with status " + std::string(to_string(fix.status));
 }
 
 TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& row_sigma) {
@@ -222,6 +232,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
       room.covariance(0, 0) = map().size_m.x() * map().size_m.x() / 12.0;
       room.covariance(1, 1) = map().size_m.y() * map().size_m.y() / 12.0;
       filter_.initialize(room, t_s);
+      unconfirmed_ = "started from the whole room";
       // A fix that converged but failed the residual test still marks the basin to start
       // the iterations from (from the room's centre they can fall into another one).
       const std::optional<Eigen::Vector2d> near =
@@ -292,19 +303,21 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   gated_run_ = all_gated ? gated_run_ + 1 : 0;
   const bool nis_high = st.leds_used > 0 && st.nis > nis_limit_[static_cast<std::size_t>(st.leds_used)];
   nis_run_ = nis_high ? nis_run_ + 1 : (st.leds_used > 0 ? 0 : nis_run_);
-  bool disagree = false;
+  double track_fix_chi2 = std::numeric_limits<double>::quiet_NaN();  // 2 dof
   if (fix.has_position()) {
     const Eigen::Vector2d d = Eigen::Vector2d(filter_.x_m(), filter_.y_m()) - fix.position_m.head<2>();
     const Eigen::Matrix2d C = filter_.covariance().topLeftCorner<2, 2>() + fix_for_ekf().covariance.topLeftCorner<2, 2>();
     const Eigen::LDLT<Eigen::Matrix2d> ldlt(C);
-    disagree = ldlt.info() == Eigen::Success && d.dot(ldlt.solve(d)) > disagree_chi2_;
+    if (ldlt.info() == Eigen::Success) track_fix_chi2 = d.dot(ldlt.solve(d));
   }
+  const bool disagree = track_fix_chi2 > disagree_chi2_;
   disagree_run_ = disagree ? disagree_run_ + 1 : (fix.has_position() ? 0 : disagree_run_);
   // One test or another failing frame after frame is a lost track too: a track 2 m off
   // with a wild velocity was gated, then beyond its NIS bound, then off the fix, in turn.
   const bool judged = all_gated || st.leds_used > 0 || fix.has_position();
   any_run_ = (all_gated || nis_high || disagree) ? any_run_ + 1 : (judged ? 0 : any_run_);
   const int worst = std::max({gated_run_, nis_run_, disagree_run_, any_run_});
+  bool suspect = false;  // degraded below because the update may be wrong
   if (worst >= config_.lost_after_frames && fix.has_position()) {
     const std::string why = gated_run_ >= config_.lost_after_frames   ? "every LED gated"
                             : nis_run_ >= config_.lost_after_frames   ? "innovations beyond their bound"
@@ -314,16 +327,19 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
                "track lost (" + why + " for " + std::to_string(worst) + " frames): re-initialised from the fix");
   } else if (st.status == TrackStatus::ok && (disagree || nis_high)) {
     st.status = TrackStatus::degraded;
+    suspect = true;
     st.message = disagree ? "track and fix disagree" : "innovations beyond their bound";
   } else if (st.status == TrackStatus::ok && fix.fits_nowhere()) {
     // The readings fit no position (three of five lamps shadowed): the update from 3 or
     // more of them that the gate let through is bent the same way.
     st.status = TrackStatus::degraded;
+    suspect = true;
     st.message = "the frame's fix is " + std::string(to_string(fix.status)) + ": the update is not confirmed";
   } else if (st.status == TrackStatus::ok && fix.status == FixStatus::ambiguous && !fix.dropped.empty() && !weighed) {
     // The fix cannot tell which LEDs are off and the track did not weigh them (it does
     // for one dropped suspect): the update rests on the fix's guess.
     st.status = TrackStatus::degraded;
+    suspect = true;
     st.message = "the frame's fix cannot tell which LEDs are off: the update is not confirmed";
   } else if (st.status == TrackStatus::ok && fix.status == FixStatus::outliers_dropped && fix.dropped.size() >= 2 &&
              fix.used.size() <= 3) {
@@ -331,6 +347,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     // one among them passes the residual test as well (three of five shadowed lamps give
     // such fixes 1.5 m off), and at a 1 s step the prediction cannot tell.
     st.status = TrackStatus::degraded;
+    suspect = true;
     st.message = "the frame's fix dropped " + std::to_string(fix.dropped.size()) +
                  " LEDs and kept three: the update is not confirmed";
   } else if (st.status == TrackStatus::ok && unconfirmed_left_out && tilt_bent) {
@@ -339,6 +356,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     // shadowed, a fix dropped an unshadowed one and tilted 0.2 to fit the shadowed ones,
     // 1.8 m off, and a young track at 1 Hz could not tell.
     st.status = TrackStatus::degraded;
+    suspect = true;
     st.message = "the update turned the tilt to fit the LEDs the fix kept; the track does not find one it left out "
                  "blocked";
   } else if (const ShadowRival r = st.status == TrackStatus::ok ? shadow_rival(before, t_s, rss, rss_ekf, ekf_sigma, st)
@@ -349,6 +367,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     // max_ok_sigma_m: with one or two of five lamps shadowed the update fitted all of
     // them 0.7-1.7 m off, and at 1 Hz the walking model could not tell.
     st.status = TrackStatus::degraded;
+    suspect = true;
     std::string ids;
     for (const std::size_t j : r.shadowed) ids += (ids.empty() ? "" : " and ") + map().leds[j].id;
     char why[160];
@@ -361,6 +380,19 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     // degrees of freedom can be a tenth of the truth, and so can P.
     st.status = TrackStatus::degraded;
     st.message = "R's scale from " + std::to_string(factor_count_) + " fixes so far";
+  }
+  // The tests above judge the update against a state that earlier suspect readings may
+  // have moved: a shadow of one second at 10 Hz pulled the track 0.5-2 m off over a few
+  // frames, each of which was degraded or passed them in turn.
+  if (suspect || (st.status == TrackStatus::degraded && tilt_beyond_prior(config_.ekf, filter_.tilt()))) {
+    unconfirmed_ = st.message;
+  } else if (st.status == TrackStatus::ok && !unconfirmed_.empty()) {
+    if (fix.status == FixStatus::ok && track_fix_chi2 <= confirm_chi2_) {
+      unconfirmed_.clear();
+    } else {
+      st.status = TrackStatus::degraded;
+      st.message = "not confirmed by a fix since: " + unconfirmed_;
+    }
   }
   finish();
   return out;

@@ -57,6 +57,10 @@ struct EkfConfig {
   void validate() const;                  // throws ConfigError(file "EkfConfig", key)
 };
 
+// Whether the tilt (slopes; NaN: unknown, never beyond) lies outside that region, when
+// estimate_tilt.
+bool tilt_beyond_prior(const EkfConfig& config, const Eigen::Vector2d& tilt);
+
 // Why an update from leds_used LEDs with this position sigma and tilt is not ok; empty
 // when it is (EkfConfig::max_ok_sigma_m; tilt_ok_probability when estimate_tilt, the tilt
 // NaN when unknown).

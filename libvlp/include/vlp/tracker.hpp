@@ -11,7 +11,9 @@
 // track and an ok fix disagreed beyond their joint covariance (the same test each
 // frame or any of them). Until it is re-initialised
 // such a step is degraded, never ok. So is an update on a frame whose fix found no
-// position the readings fit (inconsistent, outside_room, no_convergence).
+// position the readings fit (inconsistent, outside_room, no_convergence), and every
+// update after one that may be wrong until a clean fix confirms the track
+// (TrackerConfig::confirm_probability).
 //
 // Noise bookkeeping: per-row sigmas (a CSV's sigma_<led> columns) win over the Allan
 // estimates (set_noise_sigma); an LED without an estimate while others have one gets the
@@ -52,6 +54,13 @@ struct TrackerConfig {
   // LEDs as shadowed fits the rest outside its 95 % ellipse, and the position's sigma
   // over both hypotheses, each at its posterior probability, exceeds max_ok_sigma_m.
   double shadow_probability = 0.05;
+  // An update degraded because it may be wrong (any test above, or a tilt beyond its
+  // prior; not a wide covariance or too few LEDs) leaves the track unconfirmed, and so
+  // does a start from the whole room or from a fix that dropped LEDs: later updates
+  // pass those tests against a state the suspect readings have moved. They stay
+  // degraded until the frame's fix has status ok (no LED dropped) and agrees with the
+  // track inside their joint region of probability 1 - confirm_probability.
+  double confirm_probability = 0.05;
   bool constrain_to_room = true;   // keep the track inside the map's walls
   void validate() const;           // throws ConfigError(file "TrackerConfig", key)
 };
@@ -127,7 +136,10 @@ class Tracker {
   std::size_t factor_count_ = 0;
   int gated_run_ = 0, nis_run_ = 0, disagree_run_ = 0, any_run_ = 0;
   double disagree_chi2_ = 0.0;  // 2 dof bound of the track-fix test
+  double confirm_chi2_ = 0.0;   // and of the fix's confirmation of the track
   std::vector<double> nis_limit_;  // by degrees of freedom
+  // Why the track is unconfirmed (TrackerConfig::confirm_probability); empty: it is not.
+  std::string unconfirmed_;
 };
 
 }  // namespace vlp
