@@ -816,6 +816,25 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
   }
 }
 
+namespace {
+
+// The tracker of the shadow walks below: the tilt estimated, the true Allan sigmas.
+vlp::Tracker shadow_walk_tracker(const vlp::RoomMap& map) {
+  vlp::TrackerConfig cfg;
+  cfg.ekf.estimate_tilt = true;
+  vlp::Tracker tracker(map, cfg);
+  for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+  return tracker;
+}
+
+// A partial shadow: the first `lamps` of lamp read at 10-50 % of their light.
+void shadow_lamps(Eigen::VectorXd& m, const std::array<int, 5>& lamp, int lamps, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int j = 0; j < lamps; ++j) m[lamp[static_cast<std::size_t>(j)]] *= 0.1 + 0.4 * u(rng);
+}
+
+}  // namespace
+
 // Partial shadows at random: 1-3 of the five lamps read at 10-50 % of their light every
 // 3rd-6th second of a 1 Hz walk, the tilt estimated (60 walks of 80 s). A fix of five
 // LEDs whose tilt is free fits one or two dimmed lamps at a position 0.7-1.8 m away, and
@@ -824,19 +843,16 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
 // position's sigma over both hypotheses, at their posterior probabilities, exceeds
 // max_ok_sigma_m (TrackerConfig::shadow_probability). Before that test the track was ok
 // more than 0.5 m off on 13 / 77 / 158 of the 1155 frames with 1 / 2 / 3 lamps shadowed;
-// now 1 / 10 / 36. Its price: of the walks without shadows the track is ok on 89.4 % of
-// the frames instead of 90.1 %, and none of them is ok that far off, either way.
+// now 1 / 10 / 36, and 1 / 9 / 32 with the confirmation of the test below. Their price:
+// of the walks without shadows the track is ok on 89.4 % and 89.3 % of the frames
+// instead of 90.1 %, and none of them is ok that far off, either way.
 TEST(Tracker, RandomPartialShadowsOnAWalk) {
   const vlp::RoomMap map = vlp::paper_darkroom();
   for (const int lamps : {0, 1, 2, 3}) {
     int shadowed = 0, track_far = 0, fix_far = 0, after_far = 0, clear = 0, clear_ok = 0;
     for (std::uint64_t seed = 100; seed < 160; ++seed) {
-      vlp::TrackerConfig cfg;
-      cfg.ekf.estimate_tilt = true;
-      vlp::Tracker tracker(map, cfg);
-      for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+      vlp::Tracker tracker = shadow_walk_tracker(map);
       std::mt19937_64 rng(seed);
-      std::uniform_real_distribution<double> u(0.0, 1.0);
       const int period = 3 + static_cast<int>(seed % 4);
       for (int k = 0; k <= 80; ++k) {
         const double t = k;
@@ -846,7 +862,7 @@ TEST(Tracker, RandomPartialShadowsOnAWalk) {
         if (shadow) {
           std::array<int, 5> lamp{0, 1, 2, 3, 4};
           std::shuffle(lamp.begin(), lamp.end(), rng);
-          for (int j = 0; j < lamps; ++j) m[lamp[static_cast<std::size_t>(j)]] *= 0.1 + 0.4 * u(rng);
+          shadow_lamps(m, lamp, lamps, rng);
         }
         const vlp::TrackerOutput out = tracker.step(t, m);
         const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
@@ -886,12 +902,8 @@ TEST(Tracker, ShadowsLastingASecondAtTenHertz) {
   for (const int lamps : {0, 2}) {
     int shadowed = 0, track_far = 0, after_far = 0, clear = 0, clear_ok = 0, unconfirmed = 0;
     for (std::uint64_t seed = 100; seed < 120; ++seed) {
-      vlp::TrackerConfig cfg;
-      cfg.ekf.estimate_tilt = true;
-      vlp::Tracker tracker(map, cfg);
-      for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
+      vlp::Tracker tracker = shadow_walk_tracker(map);
       std::mt19937_64 rng(seed);
-      std::uniform_real_distribution<double> u(0.0, 1.0);
       const int period = 3 + static_cast<int>(seed % 4);
       std::array<int, 5> lamp{0, 1, 2, 3, 4};
       for (int k = 0; k <= 800; ++k) {
@@ -902,7 +914,7 @@ TEST(Tracker, ShadowsLastingASecondAtTenHertz) {
         const bool shadow = lamps > 0 && second % period == 2;
         if (shadow) {
           if (k % 10 == 0) std::shuffle(lamp.begin(), lamp.end(), rng);
-          for (int j = 0; j < lamps; ++j) m[lamp[static_cast<std::size_t>(j)]] *= 0.1 + 0.4 * u(rng);
+          shadow_lamps(m, lamp, lamps, rng);
         }
         const vlp::TrackerOutput out = tracker.step(t, m);
         const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
