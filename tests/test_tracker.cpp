@@ -833,6 +833,24 @@ void shadow_lamps(Eigen::VectorXd& m, const std::array<int, 5>& lamp, int lamps,
   for (int j = 0; j < lamps; ++j) m[lamp[static_cast<std::size_t>(j)]] *= 0.1 + 0.4 * u(rng);
 }
 
+// Frames of a shadow walk: those shadowed and the rest, and where the track or the fix
+// said ok more than 0.5 m off.
+struct ShadowTally {
+  int shadowed = 0, track_far = 0, fix_far = 0, after_far = 0, clear = 0, clear_ok = 0;
+  void add(bool shadow, const vlp::TrackerOutput& out, const Eigen::Vector2d& truth) {
+    const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
+    if (!shadow) {
+      ++clear;
+      clear_ok += out.step.status == vlp::TrackStatus::ok;
+      after_far += far_ok;
+      return;
+    }
+    ++shadowed;
+    track_far += far_ok;
+    fix_far += out.fix.ok() && (out.fix.position_m.head<2>() - truth).norm() > 0.5;
+  }
+};
+
 }  // namespace
 
 // Partial shadows at random: 1-3 of the five lamps read at 10-50 % of their light every
@@ -849,7 +867,7 @@ void shadow_lamps(Eigen::VectorXd& m, const std::array<int, 5>& lamp, int lamps,
 TEST(Tracker, RandomPartialShadowsOnAWalk) {
   const vlp::RoomMap map = vlp::paper_darkroom();
   for (const int lamps : {0, 1, 2, 3}) {
-    int shadowed = 0, track_far = 0, fix_far = 0, after_far = 0, clear = 0, clear_ok = 0;
+    ShadowTally n;
     for (std::uint64_t seed = 100; seed < 160; ++seed) {
       vlp::Tracker tracker = shadow_walk_tracker(map);
       std::mt19937_64 rng(seed);
@@ -864,28 +882,18 @@ TEST(Tracker, RandomPartialShadowsOnAWalk) {
           std::shuffle(lamp.begin(), lamp.end(), rng);
           shadow_lamps(m, lamp, lamps, rng);
         }
-        const vlp::TrackerOutput out = tracker.step(t, m);
-        const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
-        if (!shadow) {
-          ++clear;
-          clear_ok += out.step.status == vlp::TrackStatus::ok;
-          after_far += far_ok;
-          continue;
-        }
-        ++shadowed;
-        track_far += far_ok;
-        fix_far += out.fix.ok() && (out.fix.position_m.head<2>() - truth).norm() > 0.5;
+        n.add(shadow, tracker.step(t, m), truth);
       }
     }
     std::printf("%d lamps shadowed: %d shadowed frames, the track ok > 0.5 m off on %d, the fix on %d; "
                 "%d frames without a shadow ok that far off, %d of %d ok\n",
-                lamps, shadowed, track_far, fix_far, after_far, clear_ok, clear);
+                lamps, n.shadowed, n.track_far, n.fix_far, n.after_far, n.clear_ok, n.clear);
     if (lamps == 0) {
-      EXPECT_EQ(after_far, 0);
-      EXPECT_GT(clear_ok, 0.85 * clear);
+      EXPECT_EQ(n.after_far, 0);
+      EXPECT_GT(n.clear_ok, 0.85 * n.clear);
     } else {
-      EXPECT_LT(track_far, fix_far) << lamps;
-      if (lamps <= 2) EXPECT_LE(track_far, 0.01 * shadowed) << lamps;
+      EXPECT_LT(n.track_far, n.fix_far) << lamps;
+      if (lamps <= 2) EXPECT_LE(n.track_far, 0.01 * n.shadowed) << lamps;
     }
   }
 }
@@ -900,7 +908,8 @@ TEST(Tracker, RandomPartialShadowsOnAWalk) {
 TEST(Tracker, ShadowsLastingASecondAtTenHertz) {
   const vlp::RoomMap map = vlp::paper_darkroom();
   for (const int lamps : {0, 2}) {
-    int shadowed = 0, track_far = 0, after_far = 0, clear = 0, clear_ok = 0, unconfirmed = 0;
+    ShadowTally n;
+    int unconfirmed = 0;
     for (std::uint64_t seed = 100; seed < 120; ++seed) {
       vlp::Tracker tracker = shadow_walk_tracker(map);
       std::mt19937_64 rng(seed);
@@ -917,27 +926,19 @@ TEST(Tracker, ShadowsLastingASecondAtTenHertz) {
           shadow_lamps(m, lamp, lamps, rng);
         }
         const vlp::TrackerOutput out = tracker.step(t, m);
-        const bool far_ok = out.step.status == vlp::TrackStatus::ok && (out.position_m - truth).norm() > 0.5;
         unconfirmed += out.step.message.rfind("not confirmed by a fix since: ", 0) == 0;
-        if (!shadow) {
-          ++clear;
-          clear_ok += out.step.status == vlp::TrackStatus::ok;
-          after_far += far_ok;
-          continue;
-        }
-        ++shadowed;
-        track_far += far_ok;
+        n.add(shadow, out, truth);
       }
     }
     std::printf("%d lamps shadowed: %d shadowed frames, the track ok > 0.5 m off on %d; %d frames without a "
                 "shadow ok that far off, %d of %d ok; %d updates not confirmed\n",
-                lamps, shadowed, track_far, after_far, clear_ok, clear, unconfirmed);
-    EXPECT_LE(after_far, 0.0005 * clear) << lamps;
+                lamps, n.shadowed, n.track_far, n.after_far, n.clear_ok, n.clear, unconfirmed);
+    EXPECT_LE(n.after_far, 0.0005 * n.clear) << lamps;
     if (lamps == 0) {
-      EXPECT_GT(clear_ok, 0.99 * clear);
+      EXPECT_GT(n.clear_ok, 0.99 * n.clear);
     } else {
       EXPECT_GT(unconfirmed, 0);
-      EXPECT_LE(track_far, 0.035 * shadowed);
+      EXPECT_LE(n.track_far, 0.035 * n.shadowed);
     }
   }
 }
