@@ -163,6 +163,12 @@ TEST(AlsqConfig, RejectsBadValues) {
   expect_rejected(with([](auto& c) { c.outlier_probability = 0.0; }), "outlier_probability");
   expect_rejected(with([](auto& c) { c.outlier_probability = 1.0; }), "outlier_probability");
   expect_rejected(with([](auto& c) { c.outlier_probability = kNaN; }), "outlier_probability");
+  expect_rejected(with([](auto& c) { c.shadow_probability = -0.1; }), "shadow_probability");
+  expect_rejected(with([](auto& c) { c.shadow_probability = 1.0; }), "shadow_probability");
+  expect_rejected(with([](auto& c) { c.shadow_probability = kNaN; }), "shadow_probability");
+  expect_rejected(with([](auto& c) { c.max_shadow_sigma_m = -0.1; }), "max_shadow_sigma_m");
+  expect_rejected(with([](auto& c) { c.max_shadow_sigma_m = kInf; }), "max_shadow_sigma_m");
+  expect_rejected(with([](auto& c) { c.max_shadow_sigma_m = kNaN; }), "max_shadow_sigma_m");
 }
 
 TEST(PositionSolver, RejectsMapWithoutLeds) {
@@ -469,7 +475,11 @@ TEST(Hdop, MatchesEq27ByHand) {
 }
 
 TEST(Hdop, IndependentOfOverallNoiseLevel) {
-  const vlp::PositionSolver solver(vlp::paper_darkroom());
+  // Eq. 25 alone: the share of the shadow hypotheses (AlsqConfig::shadow_probability),
+  // whose posteriors follow the noise level, is not part of it.
+  vlp::AlsqConfig c;
+  c.shadow_probability = 0.0;
+  const vlp::PositionSolver solver(vlp::paper_darkroom(), c);
   const Eigen::VectorXd z = noiseless(solver.map(), at_receiver(solver.map(), 1.5, 3.5));
   Eigen::VectorXd sigma(5);
   sigma << 1e-3, 2e-3, 0.5e-3, 3e-3, 1e-3;
@@ -763,6 +773,63 @@ TEST(Outliers, TwoDimmedLampsWhereAnotherSetPassesTooTheFixIsNotOk) {
   EXPECT_GE(ambiguous, dropped_two / 2);
   EXPECT_LE(ok_far, 0.01 * ok);
   EXPECT_GE(inside, 0.85 * dropped_two);
+}
+
+// One lamp of five in a partial shadow (10-50 % of its light), the tilt estimated: the
+// fix of all five passes its test where the tilt lets the dimmed lamp fit, 0.5-1.8 m
+// from the truth, with a covariance that put the truth 20 sd away. Read as shadowed, the
+// dimmed lamp lets the other four fit the truth; weighed against "no shadow" at the
+// prior shadow_probability, that hypothesis makes such a fix ambiguous and its
+// covariance spans both. Without it (shadow_probability 0), the same frames: 108 of 2046
+// ok fixes more than 0.5 m off, the truth inside the 95 % ellipse on 79 % of them; with
+// it, when written, 12 of 1652 (some with an sd of 1-1.4 m) and 95 %. Of the clear
+// frames 5 of 3000 read as shadowed, and 2923 are ok instead of 2928.
+TEST(Outliers, ShadowedLampFittedWithTheTiltIsNotOk) {
+  struct Tally {
+    int frames = 0, ok = 0, ok_far = 0, far = 0, inside = 0, clear = 0, clear_ok = 0, clear_shadow = 0;
+  };
+  const auto run = [](double shadow_probability) {
+    vlp::AlsqConfig c;
+    c.estimate_tilt = true;
+    c.shadow_probability = shadow_probability;
+    const vlp::PositionSolver solver(vlp::paper_darkroom(), c);
+    const Eigen::VectorXd sigma = (Eigen::VectorXd(5) << 0.0004, 0.001, 0.0002, 0.002, 0.0006).finished();
+    std::mt19937_64 rng(23);
+    std::uniform_real_distribution<double> u(0.3, 4.7), depth(0.1, 0.5);
+    Tally n;
+    for (int t = 0; t < 3000; ++t) {
+      const Eigen::Vector3d truth = at_receiver(solver.map(), u(rng), u(rng));
+      Eigen::VectorXd z = noisy(solver.map(), truth, sigma, rng);
+      const vlp::Fix clear = solver.solve(z, sigma);
+      ++n.clear;
+      n.clear_ok += clear.ok();
+      n.clear_shadow += clear.message.find("read as shadowed") != std::string::npos;
+      z[t % 5] *= depth(rng);
+      const vlp::Fix fix = solver.solve(z, sigma);
+      if (!fix.has_position()) continue;
+      ++n.frames;
+      const Eigen::Vector2d e = (fix.position_m - truth).head<2>();
+      n.far += e.norm() > 0.5;
+      n.inside += e.dot(fix.covariance.topLeftCorner<2, 2>().ldlt().solve(e)) <= 5.991;  // chi-square 2 dof, 95 %
+      if (!fix.ok()) continue;
+      ++n.ok;
+      n.ok_far += e.norm() > 0.5;
+    }
+    std::printf("shadow_probability %.2f: %d shadowed frames with a position, %d more than 0.5 m off, %d ok (%d of "
+                "them that far off), truth inside the 95 %% ellipse on %d; %d clear frames, %d ok, %d read as "
+                "shadowed\n",
+                shadow_probability, n.frames, n.far, n.ok, n.ok_far, n.inside, n.clear, n.clear_ok, n.clear_shadow);
+    return n;
+  };
+  const Tally before = run(0.0);
+  const Tally now = run(vlp::AlsqConfig{}.shadow_probability);
+  ASSERT_GE(before.ok_far, 20);  // the failure, on these frames
+  EXPECT_LE(now.ok_far, 0.2 * before.ok_far);
+  EXPECT_LE(now.ok_far, 0.01 * now.ok);
+  EXPECT_GT(now.inside, before.inside);
+  // Clear frames: the shadow's reading seldom fires, and costs few ok fixes.
+  EXPECT_LE(now.clear_shadow, 0.005 * now.clear);
+  EXPECT_GE(now.clear_ok, before.clear_ok - 0.005 * now.clear);
 }
 
 // With 12 LEDs in view and two blocked there are 65 other pairs to leave out: the fix

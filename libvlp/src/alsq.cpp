@@ -3,7 +3,9 @@
 #include "vlp/alsq.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <numbers>
 #include <numeric>
 #include <cmath>
 #include <cstdio>
@@ -50,6 +52,9 @@ void AlsqConfig::validate() const {
   if (!(common_gain_sigma >= 0.0 && common_gain_sigma < 1.0))
     fail("common_gain_sigma", "must be in [0, 1) (a relative standard deviation; 0: none)");
   if (!(rival_probability > 0.0 && rival_probability <= 1.0)) fail("rival_probability", "must be in (0, 1]");
+  if (!(shadow_probability >= 0.0 && shadow_probability < 1.0)) fail("shadow_probability", "must be in [0, 1)");
+  if (!(max_shadow_sigma_m >= 0.0 && std::isfinite(max_shadow_sigma_m)))
+    fail("max_shadow_sigma_m", "must be a finite distance >= 0");
   if (!(outside_room_margin_m >= 0.0) || !std::isfinite(outside_room_margin_m))
     fail("outside_room_margin_m", "must be finite and >= 0");
 }
@@ -541,6 +546,13 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   const auto solve_subset = [&](const std::vector<Obs>& o) {
     return estimate<D>(problem(o), starts_for(o), c);
   };
+  // The fits that read an LED as shadowed (below) need their place to a micrometre, not
+  // to tolerance_m: ALSQ converges linearly, and the last digits cost a third of the time.
+  AlsqConfig shadowed_config = c;
+  shadowed_config.tolerance_m = std::max(c.tolerance_m, 1e-6);
+  const auto solve_shadowed = [&](const std::vector<Obs>& o) {
+    return estimate<D>(problem(o), starts_for(o), shadowed_config);
+  };
   const auto n_leds = static_cast<Eigen::Index>(map.leds.size());
   fix.residual = Eigen::VectorXd::Constant(n_leds, std::numeric_limits<double>::quiet_NaN());
   fix.redundancy = fix.residual;
@@ -763,11 +775,6 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       fix.covariance.topLeftCorner<2, 2>() += (w[k] / sum) * d * d.transpose();
     }
   }
-  if (!fix.suspects.empty()) {
-    std::string ids;
-    for (const std::size_t i : fix.suspects) ids += (ids.empty() ? "" : ", ") + map.leds[i].id;
-    note += "; leaving out any one of " + ids + " passes the residual test: the outlier is not identifiable";
-  }
   // Outside the walls by more than the margin plus three of the fix's own standard
   // deviations along that axis: a fix near a wall may err across it.
   const Eigen::Vector3d& p = fix.position_m;
@@ -776,6 +783,91 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     const double beyond = std::max(-p[k], p[k] - map.size_m[k]);
     const double sd = std::sqrt(std::max(0.0, fix.covariance(k, k)));
     outside = beyond > c.outside_room_margin_m + 3.0 * (std::isfinite(sd) ? sd : 0.0);
+  }
+  // A fix that passes its test may still owe it to a shadow: with the tilt free, five
+  // LEDs fitted one or two dimmed lamps 0.5-1.8 m from the truth, with status ok and a
+  // covariance that held the truth 20 sd away. Each LED is read as shadowed in turn:
+  // when the others then fit a place apart from this one, where that LED reads below
+  // the outlier test's bound (what a shadow, not the noise, explains), the posterior
+  // of that hypothesis against "no shadow" under the prior shadow_probability is
+  // (Laplace's approximation of each fit's evidence, the shadowed reading uniform on
+  // [0, h] as in the tracker's shadow test)
+  //   log odds = log(p / (1 - p)) - (chi2_j - chi2) / 2 - (log|N_j| - log|N|) / 2
+  //              + log(sqrt(2 pi R_jj) / h_j).
+  // The covariance takes in every hypothesis at its posterior (the second moment about
+  // this fix); the fix is ambiguous when one of them, apart and inside the room, is at
+  // least rival_probability likely and the position's sigma over them all exceeds
+  // max_shadow_sigma_m. R = C_R I has no scale for the deficit: not weighed there.
+  if (c.reject_outliers && c.shadow_probability > 0.0 && !scaleless && !outside && !inconsistent && !ambiguous &&
+      std::isfinite(best.chi2) && obs.size() >= unknowns + 2) {
+    // log|N| and the position block of N^-1 of a fit of o at r.
+    const auto information = [&](const std::vector<Obs>& o, const Refined& r, Eigen::Matrix2d& cov) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      State<D> s;
+      if constexpr (D == 4) s << r.position.head<2>(), r.tilt;
+      else s = r.position.template head<D>();
+      Normal<D> N;
+      State<D> g;
+      double chi2 = 0.0;
+      if (!problem(o).linearize(s, N, g, chi2)) return nan;
+      const Eigen::LDLT<Normal<D>> ldlt(N);
+      if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return nan;
+      cov = ldlt.solve(Normal<D>::Identity()).template topLeftCorner<2, 2>();
+      return ldlt.vectorD().array().log().sum();
+    };
+    Eigen::Matrix2d C;
+    const double log_det = information(obs, best, C);
+    const double prior_log_odds = std::log(c.shadow_probability / (1.0 - c.shadow_probability));
+    const double m = c.outside_room_margin_m;
+    struct Hypothesis {
+      std::size_t shadowed;
+      Eigen::Vector3d position;
+      double odds;
+      bool apart;
+    };
+    std::vector<Hypothesis> hypotheses;
+    double total = 1.0;  // "no shadow", the fix itself
+    for (std::size_t j = 0; j < obs.size() && std::isfinite(log_det); ++j) {
+      std::vector<Obs> others = obs;
+      others.erase(others.begin() + static_cast<std::ptrdiff_t>(j));
+      const Refined r = explaining(solve_shadowed(others), {obs[j]});
+      Eigen::Matrix2d C_j;
+      const double log_det_j = r.converged && consistent(r, others) ? information(others, r, C_j) : std::numeric_limits<double>::quiet_NaN();
+      if (!std::isfinite(log_det_j)) continue;
+      const Eigen::Vector3d n = D == 4 ? slope_normal(r.tilt.x(), r.tilt.y()) : map.receiver.normal;
+      const double h = rss(*obs[j].led, order, r.position, n);
+      const double deficit = h - obs[j].rss;
+      if (!(deficit > 0.0) || deficit * deficit * obs[j].w <= chi2_limit[1]) continue;
+      const double log_odds = prior_log_odds - 0.5 * (r.chi2 - best.chi2) - 0.5 * (log_det_j - log_det) +
+                              0.5 * std::log(2.0 * std::numbers::pi / obs[j].w) - std::log(h);
+      const Eigen::Vector2d d = (r.position - best.position).head<2>();
+      const Eigen::LDLT<Eigen::Matrix2d> joint(Eigen::Matrix2d(C + C_j));
+      const bool apart = joint.info() == Eigen::Success && d.dot(joint.solve(d)) > chi_square_quantile(0.05, 2);
+      const bool in_room = r.position.x() >= -m && r.position.y() >= -m && r.position.x() <= map.size_m.x() + m &&
+                           r.position.y() <= map.size_m.y() + m;
+      hypotheses.push_back({obs[j].index, r.position, std::exp(std::min(log_odds, 700.0)), apart && in_room});
+      total += hypotheses.back().odds;
+    }
+    const Hypothesis* likeliest = nullptr;
+    for (const Hypothesis& H : hypotheses) {
+      const Eigen::Vector2d d = (H.position - best.position).template head<2>();
+      fix.covariance.topLeftCorner<2, 2>() += (H.odds / total) * d * d.transpose();
+      if (H.apart && H.odds / total >= c.rival_probability && (!likeliest || H.odds > likeliest->odds)) likeliest = &H;
+    }
+    const double sigma_m =
+        std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(fix.covariance.topLeftCorner<2, 2>()).eigenvalues().maxCoeff());
+    if (likeliest && sigma_m > c.max_shadow_sigma_m) {
+      ambiguous = true;
+      note += "; read as shadowed, " + map.leds[likeliest->shadowed].id + " lets the others fit (" +
+              format_g(likeliest->position.x()) + ", " + format_g(likeliest->position.y()) + ") m (probability " +
+              format_g(likeliest->odds / total) + "; position sigma " + format_g(sigma_m) +
+              " m): the position is not identifiable";
+    }
+  }
+  if (!fix.suspects.empty()) {
+    std::string ids;
+    for (const std::size_t i : fix.suspects) ids += (ids.empty() ? "" : ", ") + map.leds[i].id;
+    note += "; leaving out any one of " + ids + " passes the residual test: the outlier is not identifiable";
   }
   if (outside) {
     fix.status = FixStatus::outside_room;

@@ -87,6 +87,15 @@ struct AlsqConfig {
   // probability of being the right one (w / (1 + w) for its likelihood ratio w), makes
   // the fix ambiguous.
   double rival_probability = 0.05;
+  // Prior probability that an LED's light is shadowed in a frame (as the tracker's,
+  // TrackerConfig::shadow_probability). A fix that passes its test is weighed against
+  // reading each of its LEDs as shadowed (alsq.cpp); 0: not weighed. It costs a fit per
+  // LED on frames of at least four (2-D) or five (3-D) LEDs.
+  double shadow_probability = 0.05;
+  // Such a shadow, at least rival_probability likely and apart from the fix, makes it
+  // ambiguous when the position's sigma over the hypotheses exceeds this (the tracker's
+  // EkfConfig::max_ok_sigma_m): a shadow that moves the fix a few centimetres does not.
+  double max_shadow_sigma_m = 0.15;
   // Eq. 25 takes R as right. Where the residuals spread wider than R says (the a
   // posteriori variance factor chi2 / dof above 1; on real data R holds the model error
   // only in part), P is scaled by that factor, so that its ellipse keeps its coverage.
