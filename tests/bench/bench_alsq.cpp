@@ -37,10 +37,13 @@ Inputs make_inputs(const vlp::RoomMap& map, bool three_d) {
   return in;
 }
 
-void BM_Fix(benchmark::State& state, vlp::SolverKind kind, bool three_d) {
+// weigh_shadows false: shadow_probability 0, the fix without the fits that read each LED
+// as shadowed (their price).
+void BM_Fix(benchmark::State& state, vlp::SolverKind kind, bool three_d, bool weigh_shadows = true) {
   vlp::AlsqConfig config;
   config.solver = kind;
   config.solve_height = three_d;
+  if (!weigh_shadows) config.shadow_probability = 0.0;
   const vlp::PositionSolver solver(vlp::paper_darkroom(), config);
   const Inputs in = make_inputs(solver.map(), three_d);
   std::size_t k = 0;
@@ -58,5 +61,7 @@ BENCHMARK_CAPTURE(BM_Fix, alsq_2d, vlp::SolverKind::alsq, false)->Unit(benchmark
 BENCHMARK_CAPTURE(BM_Fix, lm_2d, vlp::SolverKind::lm, false)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Fix, alsq_3d, vlp::SolverKind::alsq, true)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Fix, lm_3d, vlp::SolverKind::lm, true)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Fix, alsq_2d_no_shadows, vlp::SolverKind::alsq, false, false)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Fix, alsq_3d_no_shadows, vlp::SolverKind::alsq, true, false)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
