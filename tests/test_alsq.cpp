@@ -782,7 +782,7 @@ TEST(Outliers, TwoDimmedLampsWhereAnotherSetPassesTooTheFixIsNotOk) {
 // prior shadow_probability, that hypothesis makes such a fix ambiguous and its
 // covariance spans both. Without it (shadow_probability 0), the same frames: 108 of 2046
 // ok fixes more than 0.5 m off, the truth inside the 95 % ellipse on 79 % of them; with
-// it, when written, 12 of 1652 (some with an sd of 1-1.4 m) and 95 %. Of the clear
+// it, when written, 12 of 1650 (some with an sd of 1-1.4 m) and 97 %. Of the clear
 // frames 5 of 3000 read as shadowed, and 2923 are ok instead of 2928.
 TEST(Outliers, ShadowedLampFittedWithTheTiltIsNotOk) {
   struct Tally {

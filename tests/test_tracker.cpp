@@ -861,8 +861,8 @@ struct ShadowTally {
 // position's sigma over both hypotheses, at their posterior probabilities, exceeds
 // max_ok_sigma_m (TrackerConfig::shadow_probability). Before that test the track was ok
 // more than 0.5 m off on 13 / 77 / 158 of the 1155 frames with 1 / 2 / 3 lamps shadowed;
-// now 1 / 10 / 36, 1 / 9 / 32 with the confirmation of the test below, and 1 / 8 / 32
-// since the fixes weigh shadows (AlsqConfig::shadow_probability). Their price:
+// now 1 / 10 / 36, and 1 / 9 / 32 with the confirmation of the test below (the same
+// since the fixes weigh shadows, AlsqConfig::shadow_probability). Their price:
 // of the walks without shadows the track is ok on 89.4 % and 89.3 % of the frames
 // instead of 90.1 %, and none of them is ok that far off, either way.
 TEST(Tracker, RandomPartialShadowsOnAWalk) {
@@ -906,7 +906,7 @@ TEST(Tracker, RandomPartialShadowsOnAWalk) {
 // ok more than 0.5 m off on 224 of these 3760 shadowed frames (6.0 %), and on 10 frames
 // after the shadows. A track degraded for what may be wrong now stays degraded until a
 // clean fix agrees with it (TrackerConfig::confirm_probability): 83 (2.2 %) and 1; and
-// 68 and 0 since the fixes weigh shadows (an ambiguous fix confirms no track).
+// 63 and 1 since the fixes weigh shadows (an ambiguous fix confirms no track).
 TEST(Tracker, ShadowsLastingASecondAtTenHertz) {
   const vlp::RoomMap map = vlp::paper_darkroom();
   for (const int lamps : {0, 2}) {

@@ -787,17 +787,17 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   // A fix that passes its test may still owe it to a shadow: with the tilt free, five
   // LEDs fitted one or two dimmed lamps 0.5-1.8 m from the truth, with status ok and a
   // covariance that held the truth 20 sd away. Each LED is read as shadowed in turn:
-  // when the others then fit a place apart from this one, where that LED reads below
-  // the outlier test's bound (what a shadow, not the noise, explains), the posterior
-  // of that hypothesis against "no shadow" under the prior shadow_probability is
-  // (Laplace's approximation of each fit's evidence, the shadowed reading uniform on
-  // [0, h] as in the tracker's shadow test)
+  // when the others then fit, at a place where that LED reads below their prediction
+  // h, the posterior of that hypothesis against "no shadow" under the prior
+  // shadow_probability is (Laplace's approximation of each fit's evidence, the shadowed
+  // reading uniform on [0, h] as in the tracker's shadow test)
   //   log odds = log(p / (1 - p)) - (chi2_j - chi2) / 2 - (log|N_j| - log|N|) / 2
   //              + log(sqrt(2 pi R_jj) / h_j).
   // The covariance takes in every hypothesis at its posterior (the second moment about
-  // this fix); the fix is ambiguous when one of them, apart and inside the room, is at
-  // least rival_probability likely and the position's sigma over them all exceeds
-  // max_shadow_sigma_m. R = C_R I has no scale for the deficit: not weighed there.
+  // this fix); the fix is ambiguous when one of them, outside the two fits' joint 95 %
+  // region and inside the room, is at least rival_probability likely and the position's
+  // sigma over them all exceeds max_shadow_sigma_m. R = C_R I gives no R_jj: not
+  // weighed there.
   if (c.reject_outliers && c.shadow_probability > 0.0 && !scaleless && !outside && !inconsistent && !ambiguous &&
       std::isfinite(best.chi2) && obs.size() >= unknowns + 2) {
     // log|N| and the position block of N^-1 of a fit of o at r.
@@ -836,8 +836,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       if (!std::isfinite(log_det_j)) continue;
       const Eigen::Vector3d n = D == 4 ? slope_normal(r.tilt.x(), r.tilt.y()) : map.receiver.normal;
       const double h = rss(*obs[j].led, order, r.position, n);
-      const double deficit = h - obs[j].rss;
-      if (!(deficit > 0.0) || deficit * deficit * obs[j].w <= chi2_limit[1]) continue;
+      if (!(h > obs[j].rss)) continue;  // a shadow only takes light away
       const double log_odds = prior_log_odds - 0.5 * (r.chi2 - best.chi2) - 0.5 * (log_det_j - log_det) +
                               0.5 * std::log(2.0 * std::numbers::pi / obs[j].w) - std::log(h);
       const Eigen::Vector2d d = (r.position - best.position).head<2>();
