@@ -733,6 +733,12 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     const double scale = scaleless ? (d > 0.0 ? std::max(best_chi2 / d, 1e-300) : 0.0) : 1.0;
     return scale > 0.0 ? std::exp(-0.5 * (chi2 - best_chi2) / scale) : 0.0;
   };
+  // A second solution beyond the walls (the mirror of a fix near one) is no place the
+  // receiver could be.
+  const auto in_room = [&](const Eigen::Vector3d& q) {
+    const double m = c.outside_room_margin_m;
+    return q.x() >= -m && q.y() >= -m && q.x() <= map.size_m.x() + m && q.y() <= map.size_m.y() + m;
+  };
   // Two minima that fit about equally well: the fix's covariance describes the mixture
   // of both about the better one, P + p2 d d^T with p2 = w / (1 + w), w the rival's
   // likelihood ratio.
@@ -741,8 +747,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     if (w > 1e-6) {
       const Eigen::Vector2d d = (best.rival - best.position).head<2>();
       // Two solutions, not one flat minimum (below an LED) seen twice: the point halfway
-      // between them fits worse by more than the residual test allows. A rival beyond the
-      // walls (the mirror of a fix near one) is no place the receiver could be.
+      // between them fits worse by more than the residual test allows.
       State<D> mid = start_state<D>(0.5 * (best.position + best.rival));
       if constexpr (D == 4) mid.template tail<2>() = 0.5 * (best.tilt + best.rival_tilt);
       Normal<D> N;
@@ -750,13 +755,10 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       double mid_chi2 = std::numeric_limits<double>::infinity();
       const bool apart = !problem(obs).linearize(mid, N, g, mid_chi2) ||
                          likelihood_ratio(mid_chi2, best.chi2, dof(obs)) < std::exp(-0.5 * chi2_limit[dof(obs)]);
-      const double m = c.outside_room_margin_m;
-      const bool in_room = best.rival.x() >= -m && best.rival.y() >= -m && best.rival.x() <= map.size_m.x() + m &&
-                           best.rival.y() <= map.size_m.y() + m;
       fix.covariance.topLeftCorner<2, 2>() += (w / (1.0 + w)) * d * d.transpose();
       note += "; a second solution at (" + format_g(best.rival.x()) + ", " + format_g(best.rival.y()) +
               ") m fits nearly as well (likelihood ratio " + format_g(w) + ")";
-      if (apart && in_room && w / (1.0 + w) >= c.rival_probability) {
+      if (apart && in_room(best.rival) && w / (1.0 + w) >= c.rival_probability) {
         ambiguous = true;
         note += ": the position is not identifiable";
       }
@@ -774,6 +776,11 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       const Eigen::Vector2d d = (alternatives[k].position - best.position).head<2>();
       fix.covariance.topLeftCorner<2, 2>() += (w[k] / sum) * d * d.transpose();
     }
+  }
+  if (!fix.suspects.empty()) {
+    std::string ids;
+    for (const std::size_t i : fix.suspects) ids += (ids.empty() ? "" : ", ") + map.leds[i].id;
+    note += "; leaving out any one of " + ids + " passes the residual test: the outlier is not identifiable";
   }
   // Outside the walls by more than the margin plus three of the fix's own standard
   // deviations along that axis: a fix near a wall may err across it.
@@ -818,7 +825,6 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     Eigen::Matrix2d C;
     const double log_det = information(obs, best, C);
     const double prior_log_odds = std::log(c.shadow_probability / (1.0 - c.shadow_probability));
-    const double m = c.outside_room_margin_m;
     struct Hypothesis {
       std::size_t shadowed;
       Eigen::Vector3d position;
@@ -831,8 +837,9 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       std::vector<Obs> others = obs;
       others.erase(others.begin() + static_cast<std::ptrdiff_t>(j));
       const Refined r = explaining(solve_shadowed(others), {obs[j]});
+      if (!r.converged || !consistent(r, others)) continue;
       Eigen::Matrix2d C_j;
-      const double log_det_j = r.converged && consistent(r, others) ? information(others, r, C_j) : std::numeric_limits<double>::quiet_NaN();
+      const double log_det_j = information(others, r, C_j);
       if (!std::isfinite(log_det_j)) continue;
       const Eigen::Vector3d n = D == 4 ? slope_normal(r.tilt.x(), r.tilt.y()) : map.receiver.normal;
       const double h = rss(*obs[j].led, order, r.position, n);
@@ -842,9 +849,8 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       const Eigen::Vector2d d = (r.position - best.position).head<2>();
       const Eigen::LDLT<Eigen::Matrix2d> joint(Eigen::Matrix2d(C + C_j));
       const bool apart = joint.info() == Eigen::Success && d.dot(joint.solve(d)) > chi_square_quantile(0.05, 2);
-      const bool in_room = r.position.x() >= -m && r.position.y() >= -m && r.position.x() <= map.size_m.x() + m &&
-                           r.position.y() <= map.size_m.y() + m;
-      hypotheses.push_back({obs[j].index, r.position, std::exp(std::min(log_odds, 700.0)), apart && in_room});
+      hypotheses.push_back(
+          {obs[j].index, r.position, std::exp(std::min(log_odds, 700.0)), apart && in_room(r.position)});
       total += hypotheses.back().odds;
     }
     const Hypothesis* likeliest = nullptr;
@@ -853,8 +859,8 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
       fix.covariance.topLeftCorner<2, 2>() += (H.odds / total) * d * d.transpose();
       if (H.apart && H.odds / total >= c.rival_probability && (!likeliest || H.odds > likeliest->odds)) likeliest = &H;
     }
-    const double sigma_m =
-        std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(fix.covariance.topLeftCorner<2, 2>()).eigenvalues().maxCoeff());
+    const Eigen::Matrix2d mixture = fix.covariance.topLeftCorner<2, 2>();
+    const double sigma_m = std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(mixture).eigenvalues().maxCoeff());
     if (likeliest && sigma_m > c.max_shadow_sigma_m) {
       ambiguous = true;
       note += "; read as shadowed, " + map.leds[likeliest->shadowed].id + " lets the others fit (" +
@@ -862,11 +868,6 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
               format_g(likeliest->odds / total) + "; position sigma " + format_g(sigma_m) +
               " m): the position is not identifiable";
     }
-  }
-  if (!fix.suspects.empty()) {
-    std::string ids;
-    for (const std::size_t i : fix.suspects) ids += (ids.empty() ? "" : ", ") + map.leds[i].id;
-    note += "; leaving out any one of " + ids + " passes the residual test: the outlier is not identifiable";
   }
   if (outside) {
     fix.status = FixStatus::outside_room;
