@@ -833,6 +833,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     };
     std::vector<Hypothesis> hypotheses;
     double total = 1.0;  // "no shadow", the fix itself
+    static const double kJoint95 = chi_square_quantile(0.05, 2);  // once: it bisects
     for (std::size_t j = 0; j < obs.size() && std::isfinite(log_det); ++j) {
       std::vector<Obs> others = obs;
       others.erase(others.begin() + static_cast<std::ptrdiff_t>(j));
@@ -848,7 +849,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
                               0.5 * std::log(2.0 * std::numbers::pi / obs[j].w) - std::log(h);
       const Eigen::Vector2d d = (r.position - best.position).head<2>();
       const Eigen::LDLT<Eigen::Matrix2d> joint(Eigen::Matrix2d(C + C_j));
-      const bool apart = joint.info() == Eigen::Success && d.dot(joint.solve(d)) > chi_square_quantile(0.05, 2);
+      const bool apart = joint.info() == Eigen::Success && d.dot(joint.solve(d)) > kJoint95;
       hypotheses.push_back(
           {obs[j].index, r.position, std::exp(std::min(log_odds, 700.0)), apart && in_room(r.position)});
       total += hypotheses.back().odds;

@@ -419,7 +419,7 @@ Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const 
   const Eigen::LDLT<Eigen::Matrix2d> P(Eigen::Matrix2d(filter_.covariance().topLeftCorner<2, 2>()));
   const std::size_t m = used.size();
   if (P.info() != Eigen::Success || m < 3) return {};
-  const double outside = chi_square_quantile(0.05, 2);  // the update's 95 % ellipse
+  static const double outside = chi_square_quantile(0.05, 2);  // the update's 95 % ellipse; once: it bisects
   const double prior_log_odds = std::log(config_.shadow_probability / (1.0 - config_.shadow_probability));
   ShadowRival best;
   best.sigma_m = config_.ekf.max_ok_sigma_m;
