@@ -144,6 +144,8 @@ TEST(TrackerConfig, TrackerSettingsAreValidated) {
   bad([](vlp::TrackerConfig& c) { c.bent_tilt_probability = kNaN; });
   bad([](vlp::TrackerConfig& c) { c.shadow_probability = 1.0; });
   bad([](vlp::TrackerConfig& c) { c.shadow_probability = kNaN; });
+  bad([](vlp::TrackerConfig& c) { c.shadow_memory_s = -1.0; });
+  bad([](vlp::TrackerConfig& c) { c.shadow_memory_s = kNaN; });
   bad([](vlp::TrackerConfig& c) { c.confirm_probability = 0.0; });
   bad([](vlp::TrackerConfig& c) { c.confirm_probability = kNaN; });
 }
@@ -819,9 +821,11 @@ TEST(Tracker, UpdateOnAFrameWhoseFixFitsNowhereIsNotOk) {
 namespace {
 
 // The tracker of the shadow walks below: the tilt estimated, the true Allan sigmas.
-vlp::Tracker shadow_walk_tracker(const vlp::RoomMap& map) {
+vlp::Tracker shadow_walk_tracker(const vlp::RoomMap& map,
+                                 double shadow_memory_s = vlp::TrackerConfig{}.shadow_memory_s) {
   vlp::TrackerConfig cfg;
   cfg.ekf.estimate_tilt = true;
+  cfg.shadow_memory_s = shadow_memory_s;
   vlp::Tracker tracker(map, cfg);
   for (std::size_t i = 0; i < 5; ++i) tracker.set_noise_sigma(i, true_sigma()[static_cast<Eigen::Index>(i)]);
   return tracker;
@@ -862,7 +866,8 @@ struct ShadowTally {
 // max_ok_sigma_m (TrackerConfig::shadow_probability). Before that test the track was ok
 // more than 0.5 m off on 13 / 77 / 158 of the 1155 frames with 1 / 2 / 3 lamps shadowed;
 // now 1 / 10 / 36, and 1 / 9 / 32 with the confirmation of the test below (the same
-// since the fixes weigh shadows, AlsqConfig::shadow_probability). Their price:
+// since the fixes weigh shadows, AlsqConfig::shadow_probability; 1 / 7 / 32 with the
+// memory of shadows, TrackerConfig::shadow_memory_s). Their price:
 // of the walks without shadows the track is ok on 89.4 % and 89.3 % of the frames
 // instead of 90.1 %, and none of them is ok that far off, either way.
 TEST(Tracker, RandomPartialShadowsOnAWalk) {
@@ -906,14 +911,22 @@ TEST(Tracker, RandomPartialShadowsOnAWalk) {
 // ok more than 0.5 m off on 224 of these 3760 shadowed frames (6.0 %), and on 10 frames
 // after the shadows. A track degraded for what may be wrong now stays degraded until a
 // clean fix agrees with it (TrackerConfig::confirm_probability): 83 (2.2 %) and 1; and
-// 63 and 1 since the fixes weigh shadows (an ambiguous fix confirms no track).
+// 63 and 1 since the fixes weigh shadows (an ambiguous fix confirms no track). Once the
+// shadow had held two LEDs out for a few frames the track's spread let them through the
+// gate, and the update jumped to where a tilt fits them. A shadow now lasts in the
+// track's memory (TrackerConfig::shadow_memory_s): an LED that read low a moment ago is
+// held out while it reads as shadowed, and the track is ok that far off on 2 frames
+// and on none after the shadows (the run without the memory is the one before).
 TEST(Tracker, ShadowsLastingASecondAtTenHertz) {
   const vlp::RoomMap map = vlp::paper_darkroom();
-  for (const int lamps : {0, 2}) {
+  const double memory_s = vlp::TrackerConfig{}.shadow_memory_s;
+  ASSERT_GT(memory_s, 0.0);
+  int far_without_memory = -1;
+  for (const auto& [lamps, memory] : {std::pair{0, memory_s}, std::pair{2, 0.0}, std::pair{2, memory_s}}) {
     ShadowTally n;
     int unconfirmed = 0;
     for (std::uint64_t seed = 100; seed < 120; ++seed) {
-      vlp::Tracker tracker = shadow_walk_tracker(map);
+      vlp::Tracker tracker = shadow_walk_tracker(map, memory);
       std::mt19937_64 rng(seed);
       const int period = 3 + static_cast<int>(seed % 4);
       std::array<int, 5> lamp{0, 1, 2, 3, 4};
@@ -932,17 +945,69 @@ TEST(Tracker, ShadowsLastingASecondAtTenHertz) {
         n.add(shadow, out, truth);
       }
     }
-    std::printf("%d lamps shadowed: %d shadowed frames, the track ok > 0.5 m off on %d; %d frames without a "
-                "shadow ok that far off, %d of %d ok; %d updates not confirmed\n",
-                lamps, n.shadowed, n.track_far, n.after_far, n.clear_ok, n.clear, unconfirmed);
+    std::printf("%d lamps shadowed, shadow memory %.1f s: %d shadowed frames, the track ok > 0.5 m off on %d; %d "
+                "frames without a shadow ok that far off, %d of %d ok; %d updates not confirmed\n",
+                lamps, memory, n.shadowed, n.track_far, n.after_far, n.clear_ok, n.clear, unconfirmed);
     EXPECT_LE(n.after_far, 0.0005 * n.clear) << lamps;
     if (lamps == 0) {
       EXPECT_GT(n.clear_ok, 0.99 * n.clear);
+    } else if (memory == 0.0) {
+      far_without_memory = n.track_far;
     } else {
       EXPECT_GT(unconfirmed, 0);
-      EXPECT_LE(n.track_far, 0.035 * n.shadowed);
+      EXPECT_LE(n.track_far, 0.002 * n.shadowed);
+      EXPECT_LE(n.track_far, far_without_memory / 10);
+      EXPECT_GT(n.clear_ok, 0.95 * n.clear);
     }
   }
+}
+
+// A held LED comes back: the nearest lamp of five read at a fifth of its light for two
+// seconds of a 10 Hz walk is rejected on nearly every shadowed frame, and once its light
+// is back it updates the track again within half a second. The memory of its shadow
+// (TrackerConfig::shadow_memory_s) is not renewed by holding it, or a reading as
+// modelled, never ten times likelier than a shadowed one at the prediction's spread,
+// would keep it out for good. (Without the memory the gate alone rejects it: this
+// guards the memory, it did not fail before it.)
+TEST(Tracker, HeldLedComesBackWhenItsShadowEnds) {
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  int shadowed = 0, rejected_in_shadow = 0, later = 0, rejected_later = 0, ok_later = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    vlp::Tracker tracker = shadow_walk_tracker(map);
+    std::mt19937_64 rng(seed);
+    // The lamp brightest where the shadow starts: a dim far lamp's shadow can hide in its noise.
+    const Eigen::Vector2d start = smooth_walk(std::fmod(10.0 + static_cast<double>(seed), kSmoothWalkLength));
+    Eigen::Index led = 0;
+    Eigen::VectorXd light(5);
+    for (std::size_t i = 0; i < 5; ++i)
+      light[static_cast<Eigen::Index>(i)] =
+          vlp::rss(map.leds[i], map.receiver.lambertian_order, {start.x(), start.y(), map.receiver.height_m});
+    light.maxCoeff(&led);
+    for (int k = 0; k <= 300; ++k) {
+      const double t = 0.1 * k;
+      const Eigen::Vector2d truth = smooth_walk(std::fmod(t + static_cast<double>(seed), kSmoothWalkLength));
+      Eigen::VectorXd m = noisy_rss(map, truth, rng);
+      const bool shadow = k >= 100 && k < 120;
+      if (shadow) m[led] *= 0.2;
+      const vlp::TrackerOutput out = tracker.step(t, m);
+      const bool rejected =
+          std::find(out.rejected.begin(), out.rejected.end(), static_cast<std::size_t>(led)) != out.rejected.end();
+      if (shadow) {
+        ++shadowed;
+        rejected_in_shadow += rejected;
+      } else if (k >= 125) {
+        ++later;
+        rejected_later += rejected;
+        ok_later += out.step.status == vlp::TrackStatus::ok;
+      }
+    }
+  }
+  std::printf("shadowed LED rejected on %d of %d shadowed frames; from half a second after, on %d of %d frames "
+              "(track ok on %d)\n",
+              rejected_in_shadow, shadowed, rejected_later, later, ok_later);
+  EXPECT_GE(rejected_in_shadow, 0.95 * shadowed);
+  EXPECT_LE(rejected_later, 0.01 * later);
+  EXPECT_GT(ok_later, 0.95 * later);
 }
 
 // A map that says how far its receiver normal is trusted (model_tilt_error, as vlp
@@ -998,3 +1063,4 @@ TEST(Tracker, MapsTiltErrorIsEstimated) {
               error[0] / n, error[1] / n);
   EXPECT_LT(error[1], 0.5 * error[0]);
 }
+

@@ -23,6 +23,8 @@ void TrackerConfig::validate() const {
     throw ConfigError("TrackerConfig", 0, "bent_tilt_probability", "must be in (0, 1)");
   if (!(shadow_probability > 0.0 && shadow_probability < 1.0))
     throw ConfigError("TrackerConfig", 0, "shadow_probability", "must be in (0, 1)");
+  if (!(shadow_memory_s >= 0.0 && std::isfinite(shadow_memory_s)))
+    throw ConfigError("TrackerConfig", 0, "shadow_memory_s", "must be finite and >= 0");
   if (!(confirm_probability > 0.0 && confirm_probability < 1.0))
     throw ConfigError("TrackerConfig", 0, "confirm_probability", "must be in (0, 1)");
   if (alsq.solve_height)
@@ -58,7 +60,9 @@ Tracker::Tracker(RoomMap map, TrackerConfig config)
       filter_(map, config_.ekf, config_.imm),
       model_error_(map_model_error(map, config_.noise), config_.noise),
       allan_sigma_(Eigen::VectorXd::Constant(static_cast<Eigen::Index>(map.leds.size()),
-                                             std::numeric_limits<double>::quiet_NaN())) {
+                                             std::numeric_limits<double>::quiet_NaN())),
+      last_low_s_(allan_sigma_),
+      shadow_start_(allan_sigma_) {
   disagree_chi2_ = chi_square_quantile(config_.lost_probability, 2);
   confirm_chi2_ = chi_square_quantile(config_.confirm_probability, 2);
   nis_limit_.assign(map.leds.size() + 1, 0.0);
@@ -75,6 +79,7 @@ void Tracker::restart() {
   filter_ = Imm(map(), config_.ekf, config_.imm);
   gated_run_ = nis_run_ = disagree_run_ = any_run_ = 0;
   unconfirmed_.clear();
+  last_low_s_.setConstant(std::numeric_limits<double>::quiet_NaN());
 }
 
 Eigen::VectorXd Tracker::white_sigma(const Eigen::VectorXd& row_sigma) const {
@@ -167,13 +172,46 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   out.sigma = ekf_sigma;
   out.rejected = fix.dropped;
 
-  const auto fix_for_ekf = [&] {
-    Fix f = fix;
+  const auto fix_for_ekf = [&](const Fix& of) {
+    Fix f = of;
     if (scaleless && ekf_sigma.size() == n)
       f.covariance *= ekf_sigma[0] * ekf_sigma[0] / config_.alsq.default_variance;
     return f;
   };
+  // Each LED's prior of a shadow this frame (below), and those held out of the update as
+  // still shadowed: their memory is not renewed by it, or a held LED could never come
+  // back (at the prediction's spread a reading as modelled is not ten times likelier
+  // than a shadowed one).
+  Eigen::VectorXd prior = Eigen::VectorXd::Constant(n, config_.shadow_probability);
+  std::vector<std::size_t> held;
   const auto finish = [&] {
+    // The memory of a rejected LED starts at its posterior of a shadow against the
+    // track without it, so that a reading the residual test dropped by chance is soon
+    // forgotten (started at 1, it held such LEDs in the paper's clean room for the next
+    // frames: its 10 Hz dynamic test 0.019 -> 0.020 m).
+    for (const std::size_t i : out.rejected) {
+      const auto k = static_cast<Eigen::Index>(i);
+      if (config_.shadow_memory_s <= 0.0 || std::find(held.begin(), held.end(), i) != held.end() ||
+          !(rss[k] > 0.0))
+        continue;
+      double q = 1.0;
+      if (filter_.initialized()) {
+        const double h = model_rss(filter_, i, {filter_.x_m(), filter_.y_m()});
+        if (!(h > rss[k])) {
+          q = 0.0;  // a shadow only takes light away
+        } else {
+          Imm probe = filter_;
+          Eigen::VectorXd alone = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
+          alone[k] = rss[k];
+          const TrackStep ps = probe.update(t_s, alone, ekf_sigma);
+          const bool low = std::find(ps.gated_low.begin(), ps.gated_low.end(), i) != ps.gated_low.end();
+          if (!low && ps.leds_used == 1)
+            q = 1.0 / (1.0 + std::exp(std::log(h) + ps.log_likelihood - std::log(prior[k] / (1.0 - prior[k]))));
+        }
+      }
+      last_low_s_[k] = t_s;
+      shadow_start_[k] = q;
+    }
     if (config_.constrain_to_room) filter_.constrain_position(Eigen::Vector2d::Zero(), map().size_m.head<2>());
     out.have_track = filter_.initialized();
     if (!out.have_track) return;
@@ -222,7 +260,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
 
   if (!filter_.initialized()) {
     if (fix.has_position()) {
-      initialize(fix_for_ekf(), t_s, out, "initialised from the fix");
+      initialize(fix_for_ekf(fix), t_s, out, "initialised from the fix");
     } else if (any_seen) {
       // No fix yet (e.g. two LEDs in view): start from the whole room, an honest prior,
       // and let the EKF use what it sees.
@@ -271,8 +309,69 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     }
   }
 
+  // A shadow lasts: an LED rejected as low in a recent frame is likelier shadowed now
+  // than the others, under the prior pi_j = p + (1 - p) exp(-age / shadow_memory_s) (p =
+  // shadow_probability; the shadow test below takes it too). Where pi_j is at least one
+  // half, its reading is weighed against the update from the LEDs not recently low:
+  // shadowed, uniform on [0, h_j]; not, the density that update gives it (its Laplace log
+  // density, ekf.cpp). It stays out of the update while shadowed is the likelier. At 10
+  // Hz two shadowed lamps passed the gate once the track's spread had grown over a few
+  // frames without them, and the update jumped 0.6-1 m to where a tilt fits them (ok on
+  // 63 of 3760 shadowed frames of Tracker.ShadowsLastingASecondAtTenHertz, now 2). At 1
+  // Hz a prior that has decayed below one half is left to the gate: the update from
+  // fewer LEDs was too poor a reference, and held LEDs that read as modelled.
+  if (config_.shadow_memory_s > 0.0) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const double p = config_.shadow_probability;
+    std::vector<std::size_t> recent;
+    Eigen::VectorXd rest = rss_ekf;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      if (!std::isfinite(last_low_s_[i])) continue;
+      const double decay = std::exp(-std::max(0.0, t_s - last_low_s_[i]) / config_.shadow_memory_s);
+      prior[i] = std::max(p, p + (shadow_start_[i] - p) * decay);
+      if (!(std::isfinite(rss_ekf[i]) && rss_ekf[i] > 0.0) || prior[i] < 0.5) continue;
+      recent.push_back(static_cast<std::size_t>(i));
+      rest[i] = nan;
+    }
+    // The prediction alone is too wide at 1 Hz to tell a shadow from a reading as modelled.
+    Imm base = filter_;
+    if (!recent.empty()) base.update(t_s, rest, ekf_sigma);
+    for (const std::size_t j : recent) {
+      const auto k = static_cast<Eigen::Index>(j);
+      const double h = model_rss(base, j, {base.x_m(), base.y_m()});
+      if (!(h > rss[k])) continue;  // a shadow only takes light away
+      Imm probe = base;
+      Eigen::VectorXd alone = Eigen::VectorXd::Constant(n, nan);
+      alone[k] = rss[k];
+      const TrackStep ps = probe.update(t_s, alone, ekf_sigma);
+      const bool low = std::find(ps.gated_low.begin(), ps.gated_low.end(), j) != ps.gated_low.end();
+      const double log_odds = std::log(prior[k] / (1.0 - prior[k])) - std::log(h) - ps.log_likelihood;
+      if (low || (ps.leds_used == 1 && log_odds > 0.0)) held.push_back(j);
+    }
+  }
+  // The fix that judges the track (the lost and confirmation tests below, and the
+  // update's second start) is made without the held LEDs: the frame's fix fitted them.
+  std::optional<Fix> refit;
+  if (std::any_of(held.begin(), held.end(), [&](std::size_t j) {
+        return std::find(fix.used.begin(), fix.used.end(), j) != fix.used.end();
+      })) {
+    Eigen::VectorXd masked = rss;
+    for (const std::size_t j : held) masked[static_cast<Eigen::Index>(j)] = std::numeric_limits<double>::quiet_NaN();
+    refit = solver_.solve(masked, fix_sigma);
+  }
+  for (const std::size_t j : held) {
+    rss_ekf[static_cast<Eigen::Index>(j)] = std::numeric_limits<double>::quiet_NaN();
+    out.rejected.push_back(j);
+  }
+  const Fix& judge = refit ? *refit : fix;
+  const auto held_ids = [&] {
+    std::string ids;
+    for (const std::size_t j : held) ids += (ids.empty() ? "" : " and ") + map().leds[j].id;
+    return ids;
+  };
+
   const std::optional<Eigen::Vector2d> start =
-      fix.has_position() ? std::optional<Eigen::Vector2d>(fix.position_m.head<2>()) : std::nullopt;
+      judge.has_position() ? std::optional<Eigen::Vector2d>(judge.position_m.head<2>()) : std::nullopt;
   const Imm before = filter_;
   out.step = filter_.update(t_s, rss_ekf, ekf_sigma, start);
   TrackStep& st = out.step;
@@ -286,8 +385,8 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
                 d.dot(Ptt.solve(d)) > chi_square_quantile(config_.bent_tilt_probability, 2);
   }
   if (st.status == TrackStatus::not_initialized) {  // a gap longer than max_dt_s
-    if (fix.has_position())
-      initialize(fix_for_ekf(), t_s, out, "re-initialised from the fix after a gap: " + st.message);
+    if (judge.has_position())
+      initialize(fix_for_ekf(judge), t_s, out, "re-initialised from the fix after a gap: " + st.message);
     finish();
     return out;
   }
@@ -303,52 +402,64 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   gated_run_ = all_gated ? gated_run_ + 1 : 0;
   const bool nis_high = st.leds_used > 0 && st.nis > nis_limit_[static_cast<std::size_t>(st.leds_used)];
   nis_run_ = nis_high ? nis_run_ + 1 : (st.leds_used > 0 ? 0 : nis_run_);
-  double track_fix_chi2 = std::numeric_limits<double>::quiet_NaN();  // 2 dof
-  if (fix.has_position()) {
-    const Eigen::Vector2d d = Eigen::Vector2d(filter_.x_m(), filter_.y_m()) - fix.position_m.head<2>();
-    const Eigen::Matrix2d C = filter_.covariance().topLeftCorner<2, 2>() + fix_for_ekf().covariance.topLeftCorner<2, 2>();
+  // The track against a fix (chi-square, 2 dof; NaN: no position).
+  const auto against = [&](const Fix& f) {
+    if (!f.has_position()) return std::numeric_limits<double>::quiet_NaN();
+    const Eigen::Vector2d d = Eigen::Vector2d(filter_.x_m(), filter_.y_m()) - f.position_m.head<2>();
+    const Eigen::Matrix2d C =
+        filter_.covariance().topLeftCorner<2, 2>() + fix_for_ekf(f).covariance.topLeftCorner<2, 2>();
     const Eigen::LDLT<Eigen::Matrix2d> ldlt(C);
-    if (ldlt.info() == Eigen::Success) track_fix_chi2 = d.dot(ldlt.solve(d));
-  }
+    return ldlt.info() == Eigen::Success ? d.dot(ldlt.solve(d)) : std::numeric_limits<double>::quiet_NaN();
+  };
+  const double track_fix_chi2 = against(judge);
   const bool disagree = track_fix_chi2 > disagree_chi2_;
-  disagree_run_ = disagree ? disagree_run_ + 1 : (fix.has_position() ? 0 : disagree_run_);
+  // The held LEDs may be the ones that would correct a track the shadow bent: while the
+  // frame's own fix, which used them, disagrees, the track is not ok either way.
+  const bool held_disputed = refit && against(fix) > disagree_chi2_;
+  disagree_run_ = disagree ? disagree_run_ + 1 : (judge.has_position() ? 0 : disagree_run_);
   // One test or another failing frame after frame is a lost track too: a track 2 m off
   // with a wild velocity was gated, then beyond its NIS bound, then off the fix, in turn.
-  const bool judged = all_gated || st.leds_used > 0 || fix.has_position();
+  const bool judged = all_gated || st.leds_used > 0 || judge.has_position();
   any_run_ = (all_gated || nis_high || disagree) ? any_run_ + 1 : (judged ? 0 : any_run_);
   const int worst = std::max({gated_run_, nis_run_, disagree_run_, any_run_});
   bool suspect = false;  // degraded below because the update may be wrong
-  if (worst >= config_.lost_after_frames && fix.has_position()) {
+  if (worst >= config_.lost_after_frames && judge.has_position()) {
     const std::string why = gated_run_ >= config_.lost_after_frames   ? "every LED gated"
                             : nis_run_ >= config_.lost_after_frames   ? "innovations beyond their bound"
                             : disagree_run_ >= config_.lost_after_frames ? "track and fix disagree"
                                                                          : "the gate, NIS or fix test failed";
-    initialize(fix_for_ekf(), t_s, out,
+    initialize(fix_for_ekf(judge), t_s, out,
                "track lost (" + why + " for " + std::to_string(worst) + " frames): re-initialised from the fix");
   } else if (st.status == TrackStatus::ok && (disagree || nis_high)) {
     st.status = TrackStatus::degraded;
     suspect = true;
     st.message = disagree ? "track and fix disagree" : "innovations beyond their bound";
-  } else if (st.status == TrackStatus::ok && fix.fits_nowhere()) {
+  } else if (st.status == TrackStatus::ok && held_disputed) {
+    st.status = TrackStatus::degraded;
+    suspect = true;
+    st.message =
+        "held " + held_ids() + " out as still shadowed; the frame's fix, which used it, disagrees with the track";
+  } else if (st.status == TrackStatus::ok && judge.fits_nowhere()) {
     // The readings fit no position (three of five lamps shadowed): the update from 3 or
     // more of them that the gate let through is bent the same way.
     st.status = TrackStatus::degraded;
     suspect = true;
-    st.message = "the frame's fix is " + std::string(to_string(fix.status)) + ": the update is not confirmed";
-  } else if (st.status == TrackStatus::ok && fix.status == FixStatus::ambiguous && !fix.dropped.empty() && !weighed) {
+    st.message = "the frame's fix is " + std::string(to_string(judge.status)) + ": the update is not confirmed";
+  } else if (st.status == TrackStatus::ok && judge.status == FixStatus::ambiguous && !judge.dropped.empty() &&
+             !weighed) {
     // The fix cannot tell which LEDs are off and the track did not weigh them (it does
     // for one dropped suspect): the update rests on the fix's guess.
     st.status = TrackStatus::degraded;
     suspect = true;
     st.message = "the frame's fix cannot tell which LEDs are off: the update is not confirmed";
-  } else if (st.status == TrackStatus::ok && fix.status == FixStatus::outliers_dropped && fix.dropped.size() >= 2 &&
-             fix.used.size() <= 3) {
+  } else if (st.status == TrackStatus::ok && judge.status == FixStatus::outliers_dropped && judge.dropped.size() >= 2 &&
+             judge.used.size() <= 3) {
     // Two or more lamps dropped and three kept, one degree of freedom: a third shadowed
     // one among them passes the residual test as well (three of five shadowed lamps give
     // such fixes 1.5 m off), and at a 1 s step the prediction cannot tell.
     st.status = TrackStatus::degraded;
     suspect = true;
-    st.message = "the frame's fix dropped " + std::to_string(fix.dropped.size()) +
+    st.message = "the frame's fix dropped " + std::to_string(judge.dropped.size()) +
                  " LEDs and kept three: the update is not confirmed";
   } else if (st.status == TrackStatus::ok && unconfirmed_left_out && tilt_bent) {
     // The fix left out an LED that reads as the track predicts and the update turned the
@@ -359,8 +470,9 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     suspect = true;
     st.message = "the update turned the tilt to fit the LEDs the fix kept; the track does not find one it left out "
                  "blocked";
-  } else if (const ShadowRival r = st.status == TrackStatus::ok ? shadow_rival(before, t_s, rss, rss_ekf, ekf_sigma, st)
-                                                                  : ShadowRival{};
+  } else if (const ShadowRival r = st.status == TrackStatus::ok
+                                       ? shadow_rival(before, t_s, rss, rss_ekf, ekf_sigma, st, prior)
+                                       : ShadowRival{};
              !r.shadowed.empty()) {
     // Read as shadowed, one or two of the LEDs the update used let the rest fit a place
     // far enough, and likely enough, that the position's sigma over both is beyond
@@ -387,13 +499,17 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   if (suspect || (st.status == TrackStatus::degraded && tilt_beyond_prior(config_.ekf, filter_.tilt()))) {
     unconfirmed_ = st.message;
   } else if (st.status == TrackStatus::ok && !unconfirmed_.empty()) {
-    if (fix.status == FixStatus::ok && track_fix_chi2 <= confirm_chi2_) {
+    if (!refit && fix.status == FixStatus::ok && track_fix_chi2 <= confirm_chi2_) {
       unconfirmed_.clear();
     } else {
       st.status = TrackStatus::degraded;
       st.message = "not confirmed by a fix since: " + unconfirmed_;
     }
   }
+  // A track that held LEDs out has gone its own way from the frame's fix: a fix of all
+  // of them, once they read as modelled again, confirms it (a shadow at 10 Hz left a
+  // track 0.6 m off with its tilt bent, inside the lost test's bound).
+  if (refit && unconfirmed_.empty()) unconfirmed_ = "held " + held_ids() + " out as still shadowed";
   finish();
   return out;
 }
@@ -407,7 +523,7 @@ double Tracker::model_rss(const Imm& f, std::size_t led, const Eigen::Vector2d& 
 
 Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const Eigen::VectorXd& rss,
                                           const Eigen::VectorXd& rss_ekf, const Eigen::VectorXd& sigma,
-                                          const TrackStep& st) const {
+                                          const TrackStep& st, const Eigen::VectorXd& prior) const {
   const auto n = static_cast<Eigen::Index>(map().leds.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::size_t> used;
@@ -420,7 +536,6 @@ Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const 
   const std::size_t m = used.size();
   if (P.info() != Eigen::Success || m < 3) return {};
   static const double outside = chi_square_quantile(0.05, 2);  // the update's 95 % ellipse; once: it bisects
-  const double prior_log_odds = std::log(config_.shadow_probability / (1.0 - config_.shadow_probability));
   ShadowRival best;
   best.sigma_m = config_.ekf.max_ok_sigma_m;
   for (std::size_t a = 0; a < m; ++a)
@@ -443,20 +558,23 @@ Tracker::ShadowRival Tracker::shadow_rival(const Imm& before, double t_s, const 
       if (d.dot(P.solve(d)) <= outside) continue;
       // A shadow only takes light away: each LED in S must read below the rival's
       // prediction h_j, and under H1 its reading is uniform on [0, h_j] (density 1/h_j).
-      double log_h = 0.0;
+      double log_h = 0.0, prior_log_odds = 0.0;
       bool below = true;
       for (const std::size_t j : S) {
         const double h = model_rss(rival, j, {rival.x_m(), rival.y_m()});
         below = below && h > 0.0 && rss[static_cast<Eigen::Index>(j)] < h;
         log_h += std::log(h);
+        const double pj = prior[static_cast<Eigen::Index>(j)];
+        prior_log_odds += std::log(pj / (1.0 - pj));
       }
       if (!below) continue;
       // H0, all LEDs as the model says: S's readings given the rest, p(z_S | z_rest), the
       // rival updated with S alone (its Laplace log density, ekf.cpp). Posterior log odds
-      // of H1 against H0 under the prior that each LED is shadowed with shadow_probability:
+      // of H1 against H0 under each LED's prior of a shadow (shadow_probability, or more
+      // when it read low lately: above):
       Imm probe = rival;
       const double log_h0 = probe.update(t_s, only, sigma).log_likelihood;
-      const double log_odds = static_cast<double>(S.size()) * prior_log_odds - log_h - log_h0;
+      const double log_odds = prior_log_odds - log_h - log_h0;
       const double w = 1.0 / (1.0 + std::exp(-log_odds));
       // The position's covariance over both hypotheses (the moment-matched mixture).
       const Eigen::Matrix2d mix = (1.0 - w) * Eigen::Matrix2d(filter_.covariance().topLeftCorner<2, 2>()) +

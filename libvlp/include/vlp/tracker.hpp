@@ -13,7 +13,9 @@
 // such a step is degraded, never ok. So is an update on a frame whose fix found no
 // position the readings fit (inconsistent, outside_room, no_convergence), and every
 // update after one that may be wrong until a clean fix confirms the track
-// (TrackerConfig::confirm_probability).
+// (TrackerConfig::confirm_probability). An LED rejected as low is held out of the next
+// frames' updates while its reading still says shadowed (TrackerConfig::
+// shadow_memory_s), and those tests then take the fix made without it.
 //
 // Noise bookkeeping: per-row sigmas (a CSV's sigma_<led> columns) win over the Allan
 // estimates (set_noise_sigma); an LED without an estimate while others have one gets the
@@ -54,6 +56,12 @@ struct TrackerConfig {
   // LEDs as shadowed fits the rest outside its 95 % ellipse, and the position's sigma
   // over both hypotheses, each at its posterior probability, exceeds max_ok_sigma_m.
   double shadow_probability = 0.05;
+  // How long a shadow is expected to last, s: an LED rejected as low (blocked) is read as
+  // shadowed in the next frames with a prior that decays from its posterior of a shadow
+  // then to shadow_probability over this time, and while that prior is at least one half
+  // it is left out of the update as long as its reading says shadowed is the likelier.
+  // 0: every frame's prior is shadow_probability.
+  double shadow_memory_s = 1.0;
   // An update degraded because it may be wrong (any test above, or a tilt beyond its
   // prior; not a wide covariance or too few LEDs) leaves the track unconfirmed, and so
   // does a start from the whole room or from a fix that dropped LEDs: later updates
@@ -81,7 +89,8 @@ struct TrackerOutput {
   double gain = std::numeric_limits<double>::quiet_NaN();  // common gain g (EkfConfig::estimate_gain), else NaN
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Zero();  // of [x, y, vx, vy]
   double position_sigma_m = std::numeric_limits<double>::quiet_NaN();
-  std::vector<std::size_t> rejected;  // LEDs rejected as blocked this frame (fix outliers, EKF gate below)
+  std::vector<std::size_t> rejected;  // LEDs rejected as blocked this frame (fix outliers, held as still
+                                      // shadowed, EKF gate below)
   Eigen::VectorXd sigma;      // sqrt(R_ii) used this frame per map LED (NaN: not seen; empty: C_R)
 };
 
@@ -124,7 +133,7 @@ class Tracker {
     double sigma_m = 0.0;  // the position's largest sigma over both hypotheses
   };
   ShadowRival shadow_rival(const Imm& before, double t_s, const Eigen::VectorXd& rss, const Eigen::VectorXd& rss_ekf,
-                           const Eigen::VectorXd& sigma, const TrackStep& st) const;
+                           const Eigen::VectorXd& sigma, const TrackStep& st, const Eigen::VectorXd& prior) const;
   void initialize(const Fix& fix, double t_s, TrackerOutput& out, const std::string& why);
 
   TrackerConfig config_;
@@ -140,6 +149,9 @@ class Tracker {
   std::vector<double> nis_limit_;  // by degrees of freedom
   // Why the track is unconfirmed (TrackerConfig::confirm_probability); empty: it is not.
   std::string unconfirmed_;
+  // Per map LED, when it was last rejected as low (NaN: never, or before a restart), and
+  // its posterior probability of a shadow then (TrackerConfig::shadow_memory_s).
+  Eigen::VectorXd last_low_s_, shadow_start_;
 };
 
 }  // namespace vlp
