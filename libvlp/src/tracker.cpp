@@ -196,18 +196,8 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
         continue;
       double q = 1.0;
       if (filter_.initialized()) {
-        const double h = model_rss(filter_, i, {filter_.x_m(), filter_.y_m()});
-        if (!(h > rss[k])) {
-          q = 0.0;  // a shadow only takes light away
-        } else {
-          Imm probe = filter_;
-          Eigen::VectorXd alone = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
-          alone[k] = rss[k];
-          const TrackStep ps = probe.update(t_s, alone, ekf_sigma);
-          const bool low = std::find(ps.gated_low.begin(), ps.gated_low.end(), i) != ps.gated_low.end();
-          if (!low && ps.leds_used == 1)
-            q = 1.0 / (1.0 + std::exp(std::log(h) + ps.log_likelihood - std::log(prior[k] / (1.0 - prior[k]))));
-        }
+        const double log_odds = shadow_log_odds(filter_, t_s, i, rss[k], prior[k], ekf_sigma);
+        if (!std::isnan(log_odds)) q = 1.0 / (1.0 + std::exp(-log_odds));
       }
       last_low_s_[k] = t_s;
       shadow_start_[k] = q;
@@ -338,15 +328,7 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     if (!recent.empty()) base.update(t_s, rest, ekf_sigma);
     for (const std::size_t j : recent) {
       const auto k = static_cast<Eigen::Index>(j);
-      const double h = model_rss(base, j, {base.x_m(), base.y_m()});
-      if (!(h > rss[k])) continue;  // a shadow only takes light away
-      Imm probe = base;
-      Eigen::VectorXd alone = Eigen::VectorXd::Constant(n, nan);
-      alone[k] = rss[k];
-      const TrackStep ps = probe.update(t_s, alone, ekf_sigma);
-      const bool low = std::find(ps.gated_low.begin(), ps.gated_low.end(), j) != ps.gated_low.end();
-      const double log_odds = std::log(prior[k] / (1.0 - prior[k])) - std::log(h) - ps.log_likelihood;
-      if (low || (ps.leds_used == 1 && log_odds > 0.0)) held.push_back(j);
+      if (shadow_log_odds(base, t_s, j, rss[k], prior[k], ekf_sigma) > 0.0) held.push_back(j);
     }
   }
   // The fix that judges the track (the lost and confirmation tests below, and the
@@ -512,6 +494,21 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   if (refit && unconfirmed_.empty()) unconfirmed_ = "held " + held_ids() + " out as still shadowed";
   finish();
   return out;
+}
+
+double Tracker::shadow_log_odds(const Imm& f, double t_s, std::size_t led, double reading, double prior,
+                                const Eigen::VectorXd& sigma) const {
+  const double h = model_rss(f, led, {f.x_m(), f.y_m()});
+  if (!(h > reading)) return -std::numeric_limits<double>::infinity();  // a shadow only takes light away
+  Imm probe = f;
+  Eigen::VectorXd alone = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(map().leds.size()),
+                                                    std::numeric_limits<double>::quiet_NaN());
+  alone[static_cast<Eigen::Index>(led)] = reading;
+  const TrackStep ps = probe.update(t_s, alone, sigma);
+  if (std::find(ps.gated_low.begin(), ps.gated_low.end(), led) != ps.gated_low.end())
+    return std::numeric_limits<double>::infinity();
+  if (ps.leds_used != 1) return std::numeric_limits<double>::quiet_NaN();
+  return std::log(prior / (1.0 - prior)) - std::log(h) - ps.log_likelihood;
 }
 
 double Tracker::model_rss(const Imm& f, std::size_t led, const Eigen::Vector2d& xy) const {

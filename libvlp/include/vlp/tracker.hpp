@@ -123,6 +123,13 @@ class Tracker {
   Eigen::VectorXd white_sigma(const Eigen::VectorXd& row_sigma) const;
   // The RSS the channel model gives map LED led at xy, under f's tilt and common gain.
   double model_rss(const Imm& f, std::size_t led, const Eigen::Vector2d& xy) const;
+  // Of led's reading alone against f: the log odds of a shadow (the reading uniform on
+  // [0, h], h what f predicts) against the reading as modelled (the density the update of
+  // f from it gives it, its Laplace log density) under the prior probability prior of a
+  // shadow. +inf where f's gate rejects it as low, -inf where it reads at or above h,
+  // NaN where the update used it not for another reason.
+  double shadow_log_odds(const Imm& f, double t_s, std::size_t led, double reading, double prior,
+                         const Eigen::VectorXd& sigma) const;
   // Of the explanations of this frame by one or two shadowed LEDs that put the receiver
   // outside the update's 95 % ellipse, the one that widens the position's sigma most
   // beyond max_ok_sigma_m, weighed by its posterior probability (none: empty).
