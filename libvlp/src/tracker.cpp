@@ -300,11 +300,12 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
   }
 
   // A shadow lasts: an LED rejected as low in a recent frame is likelier shadowed now
-  // than the others, under the prior pi_j = p + (1 - p) exp(-age / shadow_memory_s) (p =
-  // shadow_probability; the shadow test below takes it too). Where pi_j is at least one
-  // half, its reading is weighed against the update from the LEDs not recently low:
-  // shadowed, uniform on [0, h_j]; not, the density that update gives it (its Laplace log
-  // density, ekf.cpp). It stays out of the update while shadowed is the likelier. At 10
+  // than the others, under the prior pi_j = p + (q_j - p) exp(-age / shadow_memory_s) (p =
+  // shadow_probability, q_j its posterior of a shadow when rejected; the shadow test
+  // below takes pi_j too). Where pi_j is at least one half, its reading is weighed
+  // against the update from the LEDs not recently low: shadowed, uniform on [0, h_j];
+  // not, the density that update gives it (its Laplace log density, ekf.cpp). It stays
+  // out of the update while shadowed is the likelier. At 10
   // Hz two shadowed lamps passed the gate once the track's spread had grown over a few
   // frames without them, and the update jumped 0.6-1 m to where a tilt fits them (ok on
   // 63 of 3760 shadowed frames of Tracker.ShadowsLastingASecondAtTenHertz, now 2). At 1
@@ -318,7 +319,8 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
     for (Eigen::Index i = 0; i < n; ++i) {
       if (!std::isfinite(last_low_s_[i])) continue;
       const double decay = std::exp(-std::max(0.0, t_s - last_low_s_[i]) / config_.shadow_memory_s);
-      prior[i] = std::max(p, p + (shadow_start_[i] - p) * decay);
+      // Below 1 even in the frame it was rejected in (a repeated time stamp): odds stay finite.
+      prior[i] = std::clamp(p + (shadow_start_[i] - p) * decay, p, 1.0 - 1e-9);
       if (!(std::isfinite(rss_ekf[i]) && rss_ekf[i] > 0.0) || prior[i] < 0.5) continue;
       recent.push_back(static_cast<std::size_t>(i));
       rest[i] = nan;
