@@ -326,11 +326,13 @@ TrackerOutput Tracker::step(double t_s, const Eigen::VectorXd& rss, const Eigen:
       rest[i] = nan;
     }
     // The prediction alone is too wide at 1 Hz to tell a shadow from a reading as modelled.
-    Imm base = filter_;
-    if (!recent.empty()) base.update(t_s, rest, ekf_sigma);
-    for (const std::size_t j : recent) {
-      const auto k = static_cast<Eigen::Index>(j);
-      if (shadow_log_odds(base, t_s, j, rss[k], prior[k], ekf_sigma) > 0.0) held.push_back(j);
+    if (!recent.empty()) {
+      Imm base = filter_;
+      base.update(t_s, rest, ekf_sigma);
+      for (const std::size_t j : recent) {
+        const auto k = static_cast<Eigen::Index>(j);
+        if (shadow_log_odds(base, t_s, j, rss[k], prior[k], ekf_sigma) > 0.0) held.push_back(j);
+      }
     }
   }
   // The fix that judges the track (the lost and confirmation tests below, and the
