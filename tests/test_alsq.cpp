@@ -27,8 +27,8 @@ Eigen::Vector3d at_receiver(const vlp::RoomMap& map, double x, double y) {
 
 // Whether the truth lies inside the fix's 95 % error ellipse.
 bool inside_95(const vlp::Fix& f, const Eigen::Vector3d& truth) {
-  const Eigen::Vector2d d = f.position_m.head<2>() - truth.head<2>();
-  return d.dot(f.covariance.topLeftCorner<2, 2>().ldlt().solve(d)) <= vlp::chi_square_quantile(0.05, 2);
+  return vlp::horizontal_nees(f.covariance.topLeftCorner<2, 2>(), f.position_m.head<2>() - truth.head<2>()) <=
+         vlp::chi_square_quantile(0.05, 2);
 }
 
 Eigen::VectorXd noiseless(const vlp::RoomMap& map, const Eigen::Vector3d& p) {
@@ -94,6 +94,19 @@ TEST(ChiSquareQuantile, MatchesClosedFormTail) {
   EXPECT_NEAR(vlp::chi_square_quantile(0.05, 1), 3.8414588206941254, 1e-10);
   EXPECT_NEAR(vlp::chi_square_quantile(0.05, 3), 7.81472790325118, 1e-10);
   EXPECT_NEAR(vlp::chi_square_quantile(1e-4, 2), -2.0 * std::log(1e-4), 1e-10);
+}
+
+TEST(HorizontalNees, IsTheErrorsSquaredMahalanobisLengthAndNaNWithoutACovariance) {
+  Eigen::Matrix2d P;
+  P << 4.0, 0.0, 0.0, 1.0;
+  EXPECT_NEAR(vlp::horizontal_nees(P, Eigen::Vector2d(2.0, 1.0)), 2.0, 1e-12);
+  P << 2.0, 1.0, 1.0, 2.0;  // d along an eigenvector of eigenvalue 3
+  EXPECT_NEAR(vlp::horizontal_nees(P, Eigen::Vector2d(3.0, 3.0)), 6.0, 1e-12);
+  EXPECT_TRUE(std::isnan(vlp::horizontal_nees(Eigen::Matrix2d::Zero(), Eigen::Vector2d(1.0, 0.0))));
+  P << 1.0, 2.0, 2.0, 1.0;  // indefinite
+  EXPECT_TRUE(std::isnan(vlp::horizontal_nees(P, Eigen::Vector2d(1.0, 0.0))));
+  P << 1.0, 0.0, 0.0, kNaN;
+  EXPECT_TRUE(std::isnan(vlp::horizontal_nees(P, Eigen::Vector2d(1.0, 0.0))));
 }
 
 TEST(ChiSquareQuantile, RejectsBadArguments) {

@@ -1,6 +1,8 @@
 // Chi-square quantile for the residual (outlier) test, from the regularized incomplete
 // gamma function: Q(a, x) by its series when x < a + 1 and by Lentz's continued fraction
-// otherwise (Numerical Recipes 6.2), inverted by bisection.
+// otherwise (Numerical Recipes 6.2), inverted by bisection; and the NEES a chi-square
+// test of a position's covariance takes.
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <limits>
 
@@ -63,6 +65,13 @@ double chi_square_quantile(double upper_tail_probability, int dof) {
     (gamma_q(a, 0.5 * mid) > p ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+double horizontal_nees(const Eigen::Matrix2d& P, const Eigen::Vector2d& d) {
+  const Eigen::LDLT<Eigen::Matrix2d> ldlt(P);
+  if (!P.allFinite() || ldlt.info() != Eigen::Success || !ldlt.isPositive() || !(P.trace() > 0.0))
+    return std::numeric_limits<double>::quiet_NaN();
+  return d.dot(ldlt.solve(d));
 }
 
 }  // namespace vlp

@@ -28,11 +28,10 @@ struct Tally {
     if (p.x() < 0.0 || p.y() < 0.0 || p.x() > map.size_m.x() || p.y() > map.size_m.y()) ++outside;
     ok_count += ok;
     if (ok && e > ok_error_m) ++ok_far;
-    const Eigen::LDLT<Eigen::Matrix2d> ldlt(cov);
-    if (cov.allFinite() && ldlt.info() == Eigen::Success && ldlt.isPositive() && cov.trace() > 0.0) {
+    const double nees = horizontal_nees(cov, p - truth);
+    if (!std::isnan(nees)) {
       ++with_cov;
-      const Eigen::Vector2d d = p - truth;
-      if (d.dot(ldlt.solve(d)) <= 5.991464547107979) ++inside;  // chi-square 2 dof, 95 %
+      inside += nees <= chi_square_quantile(0.05, 2);
     }
   }
   void merge(const Tally& o) {

@@ -36,6 +36,11 @@ std::string_view to_string(FixStatus s);
 // freedom (dof >= 1, probability in (0, 1); NaN otherwise).
 double chi_square_quantile(double upper_tail_probability, int dof);
 
+// d^T P^-1 d of a horizontal error d under its 2x2 covariance P (chi-square with 2 dof
+// where P is right; inside the 95 % ellipse when <= chi_square_quantile(0.05, 2)); NaN
+// where P is not finite and positive definite.
+double horizontal_nees(const Eigen::Matrix2d& P, const Eigen::Vector2d& d);
+
 // A noise sigma that R (Eq. 22) can use: > 0 with sigma^2 and 1 / sigma^2 ordinary
 // numbers. One that over- or underflows (1e160, 1e-170) would give an infinite or zero
 // weight; callers treat it as no sigma (C_R, Eq. 15).
