@@ -14,6 +14,8 @@ foreach(src IN LISTS test_sources)
   target_compile_definitions(${exe} PRIVATE VLP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME ${exe} COMMAND ${exe})
 endforeach()
+# The tracker's tests walk the paths of the track study (vlp/eval.hpp).
+target_link_libraries(test_tracker PRIVATE vlp::eval)
 
 # Google Benchmark executables: tests/bench/bench_<name>.cpp. Built, not run by ctest.
 # Like the tests, bench_tool_io also links the tool's readers (vlp::tool_io).

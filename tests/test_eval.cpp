@@ -3,7 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include "vlp/config_error.hpp"
+
+#include <algorithm>
 #include <cmath>
+#include <string>
 
 namespace {
 
@@ -84,6 +88,92 @@ TEST(PaperStudy, EkfWithAllanNoiseBeatsIdentityOnTheTriangle) {
   EXPECT_GT(d.r_allan.count, 100u);
   EXPECT_LT(d.r_allan.mean_m, d.r_identity.mean_m);
   EXPECT_LT(d.r_allan.mean_m, d.r_equal.mean_m);
+}
+
+TEST(TrackPaths, TheTriangleIsThePapersAndEveryPathStaysInsideTheRoomLapAfterLap) {
+  const vlp::Trajectory triangle = vlp::Trajectory::paper_triangle();
+  EXPECT_DOUBLE_EQ(vlp::track_path_lap_s(vlp::TrackPath::triangle), triangle.duration_s());
+  for (const vlp::TrackPath p : {vlp::TrackPath::triangle, vlp::TrackPath::smooth_walk, vlp::TrackPath::stop_and_go}) {
+    const double lap = vlp::track_path_lap_s(p);
+    double fastest = 0.0;
+    for (double t = 0.0; t < lap; t += 0.01) {
+      const Eigen::Vector2d x = vlp::track_path_position(p, t);
+      if (p == vlp::TrackPath::triangle) EXPECT_LT((x - triangle.at(t)).norm(), 1e-12) << t;
+      EXPECT_TRUE((x.array() >= 0.5).all() && (x.array() <= 4.5).all()) << vlp::to_string(p) << " " << t;
+      EXPECT_LT((vlp::track_path_position(p, t + 2.0 * lap) - x).norm(), 1e-9) << vlp::to_string(p) << " " << t;
+      fastest = std::max(fastest, (vlp::track_path_position(p, t + 0.01) - x).norm() / 0.01);
+    }
+    EXPECT_LT(fastest, 1.15) << vlp::to_string(p);  // walking speed, 1 m/s on the straights
+  }
+  // Stop and go: still at each corner for 2 s, then 3 s to the next.
+  EXPECT_EQ(vlp::track_path_position(vlp::TrackPath::stop_and_go, 1.5), Eigen::Vector2d(1.0, 1.0));
+  EXPECT_EQ(vlp::track_path_position(vlp::TrackPath::stop_and_go, 6.0), Eigen::Vector2d(4.0, 1.0));
+  EXPECT_LT((vlp::track_path_position(vlp::TrackPath::stop_and_go, 3.5) - Eigen::Vector2d(2.5, 1.0)).norm(), 1e-12);
+}
+
+// Issue 6: the track's mean error at most 0.8 of the fixes' at 10 Hz (the study that
+// `vlp eval track` prints), and a gap loses exactly its frames and leaves the track in
+// the room, never ok far off.
+TEST(TrackStudy, CountsItsFramesLosesAGapsAndTheTrackBeatsTheFixesAtTenHertz) {
+  vlp::TrackStudyConfig c;
+  c.rate_hz = 10.0;
+  c.laps = 2;
+  c.seeds = 4;
+  const vlp::RoomMap map = vlp::paper_darkroom();
+  const std::size_t per_run = static_cast<std::size_t>(std::floor(2.0 * vlp::track_path_lap_s(c.path) * 10.0)) + 1;
+  for (const bool allan : {true, false}) {
+    c.allan_r = allan;
+    c.gap_s = 0.0;
+    const vlp::TrackStudy st = vlp::run_track_study(map, c, 11);
+    EXPECT_EQ(st.frames, 4 * per_run);
+    EXPECT_EQ(st.tracked, st.frames);
+    EXPECT_GT(st.fixes_ok, st.frames * 9 / 10);
+    EXPECT_EQ(st.outside, 0u);
+    EXPECT_EQ(st.ok_far, 0u);
+    // Paired over the frames of the ok fixes; the track's mean over all frames is no worse here.
+    EXPECT_NEAR(st.ratio, st.track_mean_m / st.fix_mean_m, 0.05);
+    EXPECT_LE(st.ratio, 0.8) << (allan ? "allan" : "scaled");
+    EXPECT_GT(st.inside_95, 0.8);
+    c.gap_s = 3.0;
+    const vlp::TrackStudy gap = vlp::run_track_study(map, c, 11);
+    EXPECT_EQ(gap.frames, st.frames - 4 * 30);
+    EXPECT_EQ(gap.outside, 0u);
+    EXPECT_EQ(gap.ok_far, 0u);
+    EXPECT_LE(gap.ratio, 1.0) << (allan ? "allan" : "scaled");
+  }
+}
+
+TEST(TrackStudy, SettingsAreValidatedNamingTheKey) {
+  const auto key_of = [](const vlp::TrackStudyConfig& c) {
+    try {
+      c.validate();
+    } catch (const vlp::ConfigError& e) {
+      return e.key();
+    }
+    return std::string();
+  };
+  EXPECT_EQ(key_of(vlp::TrackStudyConfig{}), "");
+  vlp::TrackStudyConfig c;
+  c.rate_hz = 0.0;
+  EXPECT_EQ(key_of(c), "rate_hz");
+  c = {};
+  c.rate_hz = std::nan("");
+  EXPECT_EQ(key_of(c), "rate_hz");
+  c = {};
+  c.seeds = 0;
+  EXPECT_EQ(key_of(c), "seeds");
+  c = {};
+  c.laps = 0;
+  EXPECT_EQ(key_of(c), "laps");
+  c = {};
+  c.gap_s = -1.0;
+  EXPECT_EQ(key_of(c), "gap_s");
+  c = {};
+  c.gap_from_s = std::nan("");
+  EXPECT_EQ(key_of(c), "gap_from_s");
+  c = {};
+  c.tracker.lost_after_frames = 0;
+  EXPECT_THROW(vlp::run_track_study(vlp::paper_darkroom(), c, 1), vlp::ConfigError);
 }
 
 TEST(EvaluationPoints, ReachWithinFiveCentimetresOfTheWalls) {

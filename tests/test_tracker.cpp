@@ -15,6 +15,7 @@
 
 #include "vlp/alsq.hpp"
 #include "vlp/config_error.hpp"
+#include "vlp/eval.hpp"
 #include "vlp/lambertian.hpp"
 #include "vlp/map.hpp"
 
@@ -52,27 +53,11 @@ Eigen::Vector2d triangle(double t) {
 }
 const double kTriangleLength = 8.0 + 4.0 * std::sqrt(2.0);
 
-// A smooth walk at up to 1.1 m/s with accelerations up to 0.6 m/s^2: a Lissajous figure
-// about the room's middle, 20 s a lap.
-Eigen::Vector2d smooth_walk(double t) {
-  const double w = 2.0 * std::numbers::pi / 20.0;
-  return {2.5 + 1.8 * std::sin(w * t), 2.5 + 1.5 * std::sin(2.0 * w * t)};
-}
-const double kSmoothWalkLength = 20.0;  // seconds a lap
-
-// Stop and go round a 3 m square at 1 m/s: 2 s still at each corner, then a 90 degree
-// turn from rest.
-Eigen::Vector2d stop_and_go(double t) {
-  const Eigen::Vector2d c[] = {{1.0, 1.0}, {4.0, 1.0}, {4.0, 4.0}, {1.0, 4.0}, {1.0, 1.0}};
-  for (int k = 0; k < 4; ++k) {
-    if (t <= 2.0) return c[k];
-    t -= 2.0;
-    if (t <= 3.0) return c[k] + (c[k + 1] - c[k]) * (t / 3.0);
-    t -= 3.0;
-  }
-  return c[4];
-}
-const double kStopAndGoLength = 20.0;
+// Two paths of other kinds than the triangle (vlp/eval.hpp): a smooth walk and stop and go.
+Eigen::Vector2d smooth_walk(double t) { return vlp::track_path_position(vlp::TrackPath::smooth_walk, t); }
+const double kSmoothWalkLength = vlp::track_path_lap_s(vlp::TrackPath::smooth_walk);
+Eigen::Vector2d stop_and_go(double t) { return vlp::track_path_position(vlp::TrackPath::stop_and_go, t); }
+const double kStopAndGoLength = vlp::track_path_lap_s(vlp::TrackPath::stop_and_go);
 
 vlp::TrackerConfig paper_config() {
   vlp::TrackerConfig c;

@@ -161,6 +161,12 @@ StaticStudy run_static_study(const RoomMap& map, const std::vector<Eigen::Vector
   return study;
 }
 
+TrackerConfig paper_tracker_config() {
+  TrackerConfig c;
+  c.noise.kind = NoiseModelKind::paper;
+  return c;
+}
+
 DynamicStudy run_dynamic_study(const RoomMap& map, const Trajectory& path,
                                const DynamicStudyConfig& config, std::uint64_t seed) {
   RoomMap m = map;
@@ -183,9 +189,8 @@ DynamicStudy run_dynamic_study(const RoomMap& map, const Trajectory& path,
   Tally tallies[kFilters];
   const Eigen::VectorXd ones = Eigen::VectorXd::Ones(sigma_hat.size());  // R = I, literally
   const Eigen::VectorXd* sigmas[kFilters] = {&ones, &equal, &sigma_hat};
-  TrackerConfig tracker_config;
+  TrackerConfig tracker_config = paper_tracker_config();
   tracker_config.ekf = config.ekf;
-  tracker_config.noise.kind = NoiseModelKind::paper;
   const double dt = 1.0 / config.rate_hz;
   const auto steps = static_cast<int>(std::floor(path.duration_s() / dt)) + 1;
   for (int run = 0; run < config.runs; ++run) {

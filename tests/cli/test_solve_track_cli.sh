@@ -78,4 +78,25 @@ expect_error "map is a directory" "$tmp: is a directory" "$vlp" solve --map "$tm
 expect_error "csv is a device" "/dev/zero: not a regular file" "$vlp" track --map "$map" /dev/zero
 expect_error "eval trials" "--trials must be at least 2" "$vlp" eval paper --trials 1
 
+# vlp eval track: the tracker against its fixes on a simulated walk. A row per R and gap;
+# a gap loses its frames (3 s at 10 Hz, 2 runs: 60), the track beats its fixes at 10 Hz,
+# nothing is ok far off or outside the room.
+"$vlp" eval track --paths triangle --rates 10 --seeds 2 --gaps 0,3 --json >"$tmp/et.json" || fail "eval track failed"
+python3 - "$tmp/et.json" <<'PY' || fail "eval track: $(cat "$tmp/et.json")"
+import json, sys
+rows = json.load(open(sys.argv[1]))["rows"]
+assert [(r["r"], r["gap_s"]) for r in rows] == [("allan", 0), ("allan", 3), ("scaled", 0), ("scaled", 3)], rows
+for a, b in (rows[0:2], rows[2:4]):
+    assert a["frames"] == a["tracked"] and b["frames"] == a["frames"] - 60, (a, b)
+for r in rows:
+    assert r["ratio"] < 1.0 and r["ok_far"] == 0 and r["outside"] == 0 and r["fixes_ok"] > 0.9 * r["frames"], r
+PY
+"$vlp" eval track --paths triangle --rates 10 --seeds 1 >"$tmp/et.txt" || fail "eval track (table) failed"
+[[ $(grep -c '^triangle ' "$tmp/et.txt") -eq 2 ]] || fail "eval track table: $(cat "$tmp/et.txt")"
+for bad in "--paths nowhere" "--rates 0" "--seeds 0" "--gaps -1" "--r equal"; do
+  # shellcheck disable=SC2086
+  if "$vlp" eval track $bad >"$tmp/out" 2>"$tmp/err"; then fail "eval track $bad accepted"; fi
+  grep -q -- "${bad%% *}" "$tmp/err" || fail "eval track $bad: the option not named: $(cat "$tmp/err")"
+done
+
 if [[ $failures -eq 0 ]]; then echo "1 passed, 0 failed"; else echo "0 passed, 1 failed"; exit 1; fi

@@ -1,12 +1,15 @@
 // vlp eval: the paper's simulation study (Section V.A, Tables IV-VII, Fig. 7, and the
-// dynamic test) beside the published figures and the Cramér-Rao bound, and the CRLB
-// check on rooms that are not the paper's.
+// dynamic test) beside the published figures and the Cramér-Rao bound, the CRLB check
+// on rooms that are not the paper's, and the tracker against its fixes on walks.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "command.hpp"
 #include "eval_field.hpp"
@@ -184,6 +187,76 @@ int run_rooms(const EvalOptions& o) {
   return 0;
 }
 
+struct TrackOptions {
+  std::vector<std::string> paths{"triangle", "smooth_walk", "stop_and_go"};
+  std::vector<std::string> r{"allan", "scaled"};
+  std::vector<double> rates{1.0, 2.0, 5.0, 10.0, 20.0, 50.0};
+  std::vector<double> gaps{0.0};
+  double gap_at_s = TrackStudyConfig{}.gap_from_s;
+  int seeds = TrackStudyConfig{}.seeds;
+  int laps = 0;  // 0: enough for 100 frames, and a lap after the gap
+  std::uint64_t seed = 1;
+  bool json = false;
+};
+
+TrackPath track_path_named(const std::string& name) {
+  for (const TrackPath p : {TrackPath::triangle, TrackPath::smooth_walk, TrackPath::stop_and_go})
+    if (to_string(p) == name) return p;
+  throw std::runtime_error("--paths: unknown path '" + name + "'");
+}
+
+// "93.5%", or "-" for NaN, right-aligned in 7 characters.
+std::string percent(double fraction) {
+  char buf[16];
+  if (std::isnan(fraction)) std::snprintf(buf, sizeof buf, "%7s", "-");
+  else std::snprintf(buf, sizeof buf, "%6.1f%%", 100.0 * fraction);
+  return buf;
+}
+
+int run_track(const TrackOptions& o) {
+  const RoomMap map = paper_darkroom();
+  auto rows = nlohmann::json::array();
+  if (!o.json)
+    std::printf("%-12s %-6s %6s %6s %4s %7s %9s %9s %7s %8s %6s %7s %6s %7s %7s\n", "path", "R", "rate", "gap_s",
+                "laps", "frames", "track_m", "fix_m", "ratio", "worst_ok", "ok>0.5", "outside", "resets", "in_95%",
+                "fix_95%");
+  for (const std::string& name : o.paths) {
+    const TrackPath path = track_path_named(name);
+    for (const std::string& r : o.r)
+      for (const double rate : o.rates)
+        for (const double gap : o.gaps) {
+          TrackStudyConfig c;
+          c.path = path;
+          c.allan_r = r != "scaled";
+          if (r == "model") c.tracker.noise.kind = NoiseModelKind::model_error;
+          c.rate_hz = rate;
+          c.seeds = o.seeds;
+          c.gap_from_s = o.gap_at_s;
+          c.gap_s = gap;
+          const double lap = track_path_lap_s(path);
+          c.laps = o.laps > 0 ? o.laps
+                              : static_cast<int>(std::max({1.0, std::ceil(100.0 / (rate * lap)),
+                                                           std::ceil((o.gap_at_s + gap) / lap) + 1.0}));
+          // The same seeds for every row: the rows differ by their settings, not their noise.
+          const TrackStudy st = run_track_study(map, c, o.seed);
+          rows.push_back({{"path", name}, {"r", r}, {"rate_hz", rate}, {"gap_s", gap}, {"laps", c.laps},
+                          {"seeds", c.seeds}, {"frames", st.frames}, {"tracked", st.tracked},
+                          {"fixes_ok", st.fixes_ok}, {"track_mean_m", st.track_mean_m},
+                          {"fix_mean_m", st.fix_mean_m}, {"ratio", st.ratio}, {"worst_ok_m", st.worst_ok_m},
+                          {"ok_far", st.ok_far}, {"outside", st.outside}, {"resets", st.resets},
+                          {"inside_95", st.inside_95}, {"fix_inside_95", st.fix_inside_95}});
+          if (!o.json)
+            std::printf("%-12s %-6s %6.1f %6.1f %4d %7zu %9.4f %9.4f %7.3f %8.3f %6zu %7zu %6zu %6.1f%% %s\n",
+                        name.c_str(), r.c_str(), rate, gap, c.laps, st.frames, st.track_mean_m, st.fix_mean_m,
+                        st.ratio, st.worst_ok_m, st.ok_far, st.outside, st.resets, 100.0 * st.inside_95,
+                        percent(st.fix_inside_95).c_str());
+          std::fflush(stdout);
+        }
+  }
+  if (o.json) std::cout << nlohmann::json{{"seed", o.seed}, {"seeds", o.seeds}, {"rows", rows}}.dump() << "\n";
+  return 0;
+}
+
 const Registrar reg{"eval", "Reproduce the paper's studies and check against the CRLB", [](CLI::App& app) {
   auto o = std::make_shared<EvalOptions>();
   app.require_subcommand(1);
@@ -230,7 +303,28 @@ const Registrar reg{"eval", "Reproduce the paper's studies and check against the
   field->add_option("--accel-noise", f->accel_noise_mps2, "Tracker: white acceleration, m/s^2/sqrt(Hz)");
   field->add_flag("--json", f->json, "One JSON object");
   field->add_option("--rows", f->rows_path, "Also write every row of every run, the truth beside the tracker and its fix, as CSV here");
-  return [o, f, paper, field] {
+  auto t = std::make_shared<TrackOptions>();
+  auto* track = app.add_subcommand("track", "The tracker against its per-frame fixes on simulated walks: rates, R, gaps");
+  track->add_option("--paths", t->paths, "Paths, comma separated: triangle (the paper's dynamic test), smooth_walk, stop_and_go")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"triangle", "smooth_walk", "stop_and_go"}));
+  track->add_option("--r", t->r,
+                    "R, comma separated: allan (Allan sigma of a static recording, Eq. 22), scaled (C_R I, Eq. 15, "
+                    "scaled by the fixes), model (Allan sigma and the model error, vlp-track's default)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"allan", "scaled", "model"}));
+  track->add_option("--rates", t->rates, "RSS rates, Hz, comma separated")->delimiter(',')->check(CLI::Range(0.1, 1000.0));
+  track->add_option("--gaps", t->gaps, "Gaps, s, comma separated (0: none): frames lost from --gap-at on")
+      ->delimiter(',')
+      ->check(CLI::Range(0.0, 86400.0));
+  track->add_option("--gap-at", t->gap_at_s, "Where each gap starts, s")->check(CLI::Range(0.0, 86400.0));
+  track->add_option("--seeds", t->seeds, "Runs per row, each with its own noise")->check(CLI::Range(1, 100000));
+  track->add_option("--laps", t->laps, "Laps per run (default: enough for 100 frames, and a lap after the gap)")
+      ->check(CLI::Range(0, 100000));
+  track->add_option("--seed", t->seed, "Random seed of the first run");
+  track->add_flag("--json", t->json, "One JSON object");
+  return [o, f, t, paper, field, track] {
+    if (track->parsed()) return run_track(*t);
     if (field->parsed()) return run_field(*f);
     return paper->parsed() ? run_paper(*o) : run_rooms(*o);
   };
