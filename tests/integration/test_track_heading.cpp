@@ -22,6 +22,7 @@
 
 #include "process.hpp"
 #include "rss_frame.hpp"
+#include "vlp/eval.hpp"
 #include "vlp/lambertian.hpp"
 #include "vlp/map.hpp"
 #include "vlp/svc/dds.hpp"
@@ -39,20 +40,11 @@ using vlp::testing::Process;
 using vlp::testing::rss_frame;
 
 constexpr int kDomain = 185;
-constexpr double kLapS = 20.0;
+const double kLapS = vlp::track_path_lap_s(vlp::TrackPath::stop_and_go);
 
-// Stop and go round a 3 m square at 1 m/s: 2 s still at each corner, then a 90 degree
-// turn from rest; the cart's heading is that of the side it is on.
-Eigen::Vector2d stop_and_go(double t) {
-  const Eigen::Vector2d c[] = {{1.0, 1.0}, {4.0, 1.0}, {4.0, 4.0}, {1.0, 4.0}, {1.0, 1.0}};
-  for (int k = 0; k < 4; ++k) {
-    if (t <= 2.0) return c[k];
-    t -= 2.0;
-    if (t <= 3.0) return c[k] + (c[k + 1] - c[k]) * (t / 3.0);
-    t -= 3.0;
-  }
-  return c[4];
-}
+// Stop and go round a 3 m square (vlp/eval.hpp); the cart's heading is that of the side
+// it is on.
+Eigen::Vector2d stop_and_go(double t) { return vlp::track_path_position(vlp::TrackPath::stop_and_go, t); }
 double heading(double t) { return std::min(3, static_cast<int>(std::fmod(t, kLapS) / 5.0)) * std::numbers::pi / 2.0; }
 
 TEST(TrackHeading, TheToldReceiversTiltTurnsWithItsCart) {
