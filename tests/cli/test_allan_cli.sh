@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # `vlp allan` end to end: output formats, header and column handling, and every bad-input
-# path (exit 1 with "file:line: message"). Usage: test_allan_cli.sh PATH/TO/vlp
+# path (exit 1 with "file:line: message"), and NOISE.json from an RSS CSV.
+# Usage: test_allan_cli.sh PATH/TO/vlp MAP.toml (the paper darkroom)
 set -uo pipefail
-vlp=$1
+vlp=$1 map=$2
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 failures=0
@@ -80,6 +81,31 @@ expect_error negative_tau "$hand" "--taus: '-1' is not a positive number" --taus
 expect_error tau_too_long "$hand" '--taus: no tau fits 5 samples at 1 Hz' --taus 3 -
 expect_error bad_rate "$hand" '--rate: must be finite and > 0' --rate 0 -
 expect_error nan_rate "$hand" '--rate: must be finite and > 0' --rate nan -
+
+# With a map: NOISE.json of an RSS CSV, each LED's sigma(tau0) over the first --still-s
+# seconds (LED1 there 1, 2, 4, 7, 11: sqrt(3.75)), then the receiver moves (not used).
+# LED3 has two readings in those rows, LED4 and LED5 no column: no sigma, each named.
+printf 't,LED1,LED2,LED3\n0,1,0.5,0.2\n1,2,0.5,\n2,4,0.6,\n3,7,0.5,0.3\n4,11,0.6,\n5,100,3,1\n6,300,9,2\n' >"$tmp/rss.csv"
+if "$vlp" allan --map "$map" --still-s 4 --noise-out "$tmp/noise.json" --json "$tmp/rss.csv" >"$tmp/out" 2>"$tmp/err"; then
+  python3 - "$tmp/noise.json" "$tmp/out" <<'PY' || fail "noise-out: $(cat "$tmp/noise.json") $(cat "$tmp/out")"
+import json, math, sys
+noise, report = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert sorted(noise) == ["LED1", "LED2"], noise
+assert abs(noise["LED1"] - math.sqrt(3.75)) < 1e-12 and abs(noise["LED2"] - math.sqrt(0.00375)) < 1e-12, noise
+assert report["rows"] == 5 and [l["readings"] for l in report["leds"]] == [5, 5, 2, 0, 0], report
+PY
+  for led in LED3 LED4 LED5; do grep -q "$led: .* readings in the still rows, no sigma" "$tmp/err" || fail "$led not named: $(cat "$tmp/err")"; done
+  "$vlp" solve --map "$map" --noise "$tmp/noise.json" "$tmp/rss.csv" >/dev/null 2>&1 || fail "vlp solve does not read the NOISE.json"
+else
+  fail "allan --map --noise-out: $(cat "$tmp/err")"
+fi
+"$vlp" allan --map "$map" --noise-out "$tmp/all.json" "$tmp/rss.csv" >/dev/null 2>&1 || fail "allan --map, all rows"
+grep -q '"LED1"' "$tmp/all.json" || fail "all rows: $(cat "$tmp/all.json")"
+expect_error map_without_out "" '--map: needs --noise-out' --map "$map" "$tmp/rss.csv"
+expect_error still_zero "" '--still-s: must be > 0' --map "$map" --noise-out "$tmp/x.json" --still-s 0 "$tmp/rss.csv"
+expect_error no_led_enough "" 'no LED has 3 readings in the first 0.5 s' --map "$map" --noise-out "$tmp/x.json" \
+  --still-s 0.5 "$tmp/rss.csv"
+[[ ! -e $tmp/x.json ]] || fail "a refused run wrote its NOISE.json"
 
 if [[ $failures -ne 0 ]]; then echo "$failures failure(s)"; exit 1; fi
 echo "all vlp allan CLI checks passed"

@@ -190,15 +190,12 @@ done >"$work/first-equal.json"
 check "vlp solve's defaults on the nominal map: below equal weights' mean error over the three runs" \
   "jq -e -n --slurpfile e $work/first.json --slurpfile m $work/first-equal.json \
      '(\$e | $mean_error) < (\$m | $mean_error)' >/dev/null"
-# Given each run's white noise, the Allan deviation at 1 s of its first 21 rows (the
-# receiver still), the nominal map's model error beats equal weights on every run: what
-# the level run loses above is the white sigma the fixes estimate without it (0.101
-# against 0.082 m; with it 0.081).
+# Given each run's white noise, the Allan deviation at tau0 of its first 21 rows (the
+# receiver still; `vlp allan --map --noise-out`, as vlp eval field takes it), the nominal
+# map's model error beats equal weights on every run: what the level run loses above is
+# the white sigma the fixes estimate without it (0.101 against 0.082 m; with it 0.081).
 for run in "$work/171728.tsv" "$work/171955.tsv" "$data/field-185802.tsv"; do
-  awk -F'\t' '/^#/ {next} !h {for (i = 1; i <= NF; i++) if ($i ~ /^LED[1-5]$/) c[$i] = i; h = 1; next}
-    ++n <= 21 {for (k in c) {v = $c[k]; if (n > 1) {d = v - p[k]; s[k] += d * d}; p[k] = v}}
-    END {printf "{"; sep = ""; for (k in c) {printf "%s\"%s\": %.9g", sep, k, sqrt(s[k] / 40); sep = ", "}; print "}"}' \
-    "$run" >"$work/static-noise.json"
+  "$vlp" allan --map "$data/room.toml" --still-s 20 --noise-out "$work/static-noise.json" "$run" >/dev/null 2>&1
   "$vlp" solve --map "$data/room.toml" --noise "$work/static-noise.json" --json "$run" >"$work/with-noise.json" 2>/dev/null
   "$vlp" solve --map "$data/room.toml" --noise-model paper --json "$run" >"$work/run-equal.json" 2>/dev/null
   check "vlp solve on the nominal map with the static rows' Allan sigma: below equal weights on $(basename "$run")" \

@@ -1,19 +1,24 @@
 // vlp allan: overlapping Allan deviation of a recorded series and its white-noise
-// coefficient (paper Table I, Eqs. 1-8).
+// coefficient (paper Table I, Eqs. 1-8); with a map, the NOISE.json of an RSS CSV.
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "command.hpp"
 #include "io.hpp"
 #include "vlp/allan.hpp"
+#include "vlp/alsq.hpp"
 
 namespace vlp::tool {
 namespace {
@@ -24,6 +29,11 @@ struct AllanOptions {
   long long column = 0;  // signed: "-1" is an error, not 2^64 - 1
   bool json = false;
   std::string path;
+  // With a map: the file is an RSS CSV, and every LED's sigma(tau0) over its still rows
+  // goes into NOISE.json.
+  std::string map_path;
+  std::string noise_out;
+  double still_s = std::numeric_limits<double>::infinity();
 };
 
 std::string trim(const std::string& s) {
@@ -155,6 +165,48 @@ int run_allan(const AllanOptions& o) {
   return 0;
 }
 
+// NOISE.json from an RSS CSV: each LED's overlapping Allan deviation at tau0 (Eq. 4 at
+// n = 1: the white sigma of one reading, as `vlp eval field` takes it) over the rows of
+// the first still_s seconds, where the receiver is held still.
+int run_noise(const AllanOptions& o) {
+  if (o.noise_out.empty()) throw std::runtime_error("--map: needs --noise-out NOISE.json (the file --noise reads)");
+  if (!(o.still_s > 0.0)) throw std::runtime_error("--still-s: must be > 0");
+  const RoomMap map = load_map(o.map_path);
+  const RssTable table = read_rss_csv(o.path, map);
+  for (const auto& w : table.warnings) std::cerr << "vlp allan: warning: " << w << "\n";
+  if (table.rows.empty()) throw std::runtime_error(o.path + ": no rows");
+  const double t0 = table.rows.front().t;
+  nlohmann::json noise = nlohmann::json::object(), report = nlohmann::json::array();
+  std::size_t rows = 0;
+  for (const auto& row : table.rows) rows += row.t - t0 <= o.still_s;
+  for (std::size_t i = 0; i < map.leds.size(); ++i) {
+    std::vector<double> y;
+    for (const auto& row : table.rows)
+      if (row.t - t0 <= o.still_s && std::isfinite(row.rss[i]) && row.rss[i] > 0.0) y.push_back(row.rss[i]);
+    const auto curve = y.size() >= 3 ? overlapping_adev(y, 1.0, {1}) : std::vector<AllanPoint>{};
+    const bool ok = !curve.empty() && usable_sigma(curve.front().oadev);
+    const std::string& id = map.leds[i].id;
+    if (ok) noise[id] = curve.front().oadev;
+    else std::cerr << "vlp allan: warning: " << id << ": " << y.size() << " readings in the still rows, no sigma\n";
+    report.push_back({{"led", id}, {"readings", y.size()}, {"sigma_tau0", ok ? nlohmann::json(curve.front().oadev) : nlohmann::json()}});
+  }
+  if (noise.empty()) throw std::runtime_error(o.path + ": no LED has 3 readings in the first " + number(o.still_s) + " s");
+  std::ofstream out(o.noise_out);
+  out << noise.dump(2) << "\n";
+  out.close();
+  if (!out) throw std::runtime_error(o.noise_out + ": cannot write");
+  if (o.json) {
+    std::cout << nlohmann::json{{"rows", rows}, {"still_s", o.still_s}, {"leds", report}, {"noise_out", o.noise_out}}.dump()
+              << "\n";
+  } else {
+    std::printf("%zu still rows (the first %g s)\n%-12s %9s %14s\n", rows, o.still_s, "LED", "readings", "sigma_tau0");
+    for (const auto& r : report)
+      std::printf("%-12s %9zu %14s\n", r["led"].get<std::string>().c_str(), r["readings"].get<std::size_t>(),
+                  r["sigma_tau0"].is_null() ? "-" : number(r["sigma_tau0"].get<double>()).c_str());
+  }
+  return 0;
+}
+
 const Registrar reg{
     "allan", "Overlapping Allan deviation and white noise of a series (Table I, Eqs. 1-8)",
     [](CLI::App& app) {
@@ -170,8 +222,14 @@ const Registrar reg{
       app.add_flag("--json", o->json,
                    "One JSON object: rate_hz, n, points [{tau_s, m, oadev, clusters, error}], "
                    "white_noise {ok, N, sigma_tau0, fit_tau_s [lo, hi], points, message}");
+      app.add_option("--map", o->map_path,
+                     "Room map: the file is an RSS CSV (as vlp solve reads it), and each LED's white sigma "
+                     "over the still rows goes into --noise-out");
+      app.add_option("--noise-out", o->noise_out, "With --map: NOISE.json to write ({\"LED id\": sigma}, what --noise reads)");
+      app.add_option("--still-s", o->still_s,
+                     "With --map: the rows of the first S seconds, where the receiver is held still (default: all)");
       app.add_option("file", o->path, "One value per line (or CSV), or - for stdin")->required();
-      return [o] { return run_allan(*o); };
+      return [o] { return o->map_path.empty() ? run_allan(*o) : run_noise(*o); };
     }};
 
 }  // namespace
