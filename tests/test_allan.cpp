@@ -95,6 +95,14 @@ TEST(OverlappingAdev, MatchesDefinitionForEveryTau) {
   }
 }
 
+TEST(AllanSigmaTau0, IsTheDeviationAtOneSampleAndNaNBelowThree) {
+  const std::vector<double> y{1.0, 2.0, 4.0, 7.0, 11.0};  // differences 1, 2, 3, 4
+  EXPECT_NEAR(vlp::allan_sigma_tau0(y), std::sqrt(0.5 * 30.0 / 4.0), 1e-12);
+  EXPECT_DOUBLE_EQ(vlp::allan_sigma_tau0(y), vlp::overlapping_adev(y, 10.0, {1}).front().oadev);
+  EXPECT_TRUE(std::isnan(vlp::allan_sigma_tau0(std::vector<double>{1.0, 2.0})));
+  EXPECT_TRUE(std::isnan(vlp::allan_sigma_tau0(std::vector<double>{})));
+}
+
 TEST(OverlappingAdev, KeepsOrderAndDropsSizesThatDoNotFit) {
   const auto y = white(21, 1.0, 3);  // 2 m < 21 -> m <= 10
   const auto pts = vlp::overlapping_adev(y, 1.0, {8, 2, 11, 10, 50});

@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -230,6 +231,11 @@ std::vector<AllanPoint> IncrementalAllan::curve() const {
   for (std::size_t t = 0; t < m_list_.size() && fits(count_, m_list_[t]); ++t)
     out.push_back(make_point(sums_[t], m_list_[t], terms_[t], count_, rate_hz_));
   return out;
+}
+
+double allan_sigma_tau0(std::span<const double> y) {
+  if (y.size() < 3) return std::numeric_limits<double>::quiet_NaN();
+  return overlapping_adev(y, 1.0, {1}).front().oadev;
 }
 
 }  // namespace vlp

@@ -92,9 +92,8 @@ Eigen::VectorXd static_allan_sigma(const FieldRun& run, std::size_t n_leds, cons
       const double v = run.rss[r][static_cast<Eigen::Index>(i)];
       if (std::isfinite(v) && v > 0.0) y.push_back(v);
     }
-    if (y.size() < 3) continue;
-    const auto curve = overlapping_adev(y, c.rate_hz, {1});
-    if (!curve.empty() && usable_sigma(curve.front().oadev)) sigma[static_cast<Eigen::Index>(i)] = curve.front().oadev;
+    const double s = allan_sigma_tau0(y);
+    if (usable_sigma(s)) sigma[static_cast<Eigen::Index>(i)] = s;
   }
   return sigma;
 }

@@ -183,12 +183,12 @@ int run_noise(const AllanOptions& o) {
     std::vector<double> y;
     for (const auto& row : table.rows)
       if (row.t - t0 <= o.still_s && std::isfinite(row.rss[i]) && row.rss[i] > 0.0) y.push_back(row.rss[i]);
-    const auto curve = y.size() >= 3 ? overlapping_adev(y, 1.0, {1}) : std::vector<AllanPoint>{};
-    const bool ok = !curve.empty() && usable_sigma(curve.front().oadev);
+    const double sigma = allan_sigma_tau0(y);
+    const bool ok = usable_sigma(sigma);
     const std::string& id = map.leds[i].id;
-    if (ok) noise[id] = curve.front().oadev;
+    if (ok) noise[id] = sigma;
     else std::cerr << "vlp allan: warning: " << id << ": " << y.size() << " readings in the still rows, no sigma\n";
-    report.push_back({{"led", id}, {"readings", y.size()}, {"sigma_tau0", ok ? nlohmann::json(curve.front().oadev) : nlohmann::json()}});
+    report.push_back({{"led", id}, {"readings", y.size()}, {"sigma_tau0", ok ? nlohmann::json(sigma) : nlohmann::json()}});
   }
   if (noise.empty()) throw std::runtime_error(o.path + ": no LED has 3 readings in the first " + number(o.still_s) + " s");
   std::ofstream out(o.noise_out);

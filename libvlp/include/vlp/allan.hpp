@@ -38,6 +38,10 @@ double allan_error(std::size_t n_samples, std::size_t m);
 std::vector<AllanPoint> overlapping_adev(std::span<const double> y, double rate_hz,
                                          const std::vector<std::size_t>& m_list);
 
+// sigma(tau0): the overlapping Allan deviation at one sample (Eq. 4 at n = 1), the white
+// sigma of a single reading of a still receiver; NaN for fewer than 3 samples.
+double allan_sigma_tau0(std::span<const double> y);
+
 // Table I steps 3-4: white noise from the -1/2 slope region of the curve. The region
 // starts at the shortest tau and grows while every point in it stays within 3 errors
 // of the fitted line (the Eq. 8 error of its departure from that line), so that drift,

@@ -41,7 +41,6 @@ struct FieldRun {
 struct FieldConfig {
   CalibrationConfig calibration;  // fit_* selects the constants fitted on the other runs
   TrackerConfig tracker;          // the EKF column; its alsq part and tilt setting also for the fix columns
-  double rate_hz = 1.0;           // of the rows, for the Allan deviation
   double static_tolerance_m = 0.01;  // truth moving less than this: still static
   double ok_error_m = 0.5;        // an ok output further than this from the truth is counted
   // Turn the tracker's tilt with the run's gyro (Tracker::turn), its rate bias measured
