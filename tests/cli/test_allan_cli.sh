@@ -102,7 +102,7 @@ fi
 "$vlp" allan --map "$map" --noise-out "$tmp/all.json" "$tmp/rss.csv" >/dev/null 2>&1 || fail "allan --map, all rows"
 grep -q '"LED1"' "$tmp/all.json" || fail "all rows: $(cat "$tmp/all.json")"
 expect_error map_without_out "" '--map: needs --noise-out' --map "$map" "$tmp/rss.csv"
-expect_error still_zero "" '--still-s: must be > 0' --map "$map" --noise-out "$tmp/x.json" --still-s 0 "$tmp/rss.csv"
+expect_error still_zero "" '--still-s: must be a number > 0' --map "$map" --noise-out "$tmp/x.json" --still-s 0 "$tmp/rss.csv"
 expect_error no_led_enough "" 'no LED has 3 readings in the first 0.5 s' --map "$map" --noise-out "$tmp/x.json" \
   --still-s 0.5 "$tmp/rss.csv"
 [[ ! -e $tmp/x.json ]] || fail "a refused run wrote its NOISE.json"

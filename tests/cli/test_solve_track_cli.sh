@@ -93,7 +93,7 @@ for r in rows:
 PY
 "$vlp" eval track --paths triangle --rates 10 --seeds 1 >"$tmp/et.txt" || fail "eval track (table) failed"
 [[ $(grep -c '^triangle ' "$tmp/et.txt") -eq 2 ]] || fail "eval track table: $(cat "$tmp/et.txt")"
-for bad in "--paths nowhere" "--rates 0" "--seeds 0" "--gaps -1" "--r equal"; do
+for bad in "--paths nowhere" "--rates 0" "--rates nan" "--seeds 0" "--gaps -1" "--gaps nan" "--r equal"; do
   # shellcheck disable=SC2086
   if "$vlp" eval track $bad >"$tmp/out" 2>"$tmp/err"; then fail "eval track $bad accepted"; fi
   grep -q -- "${bad%% *}" "$tmp/err" || fail "eval track $bad: the option not named: $(cat "$tmp/err")"

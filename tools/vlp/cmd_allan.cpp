@@ -170,7 +170,7 @@ int run_allan(const AllanOptions& o) {
 // the first still_s seconds, where the receiver is held still.
 int run_noise(const AllanOptions& o) {
   if (o.noise_out.empty()) throw std::runtime_error("--map: needs --noise-out NOISE.json (the file --noise reads)");
-  if (!(o.still_s > 0.0)) throw std::runtime_error("--still-s: must be > 0");
+  if (!(o.still_s > 0.0)) throw std::runtime_error("--still-s: must be a number > 0");
   const RoomMap map = load_map(o.map_path);
   const RssTable table = read_rss_csv(o.path, map);
   for (const auto& w : table.warnings) std::cerr << "vlp allan: warning: " << w << "\n";

@@ -214,6 +214,12 @@ std::string percent(double fraction) {
 }
 
 int run_track(const TrackOptions& o) {
+  // Before the table starts: CLI11's ranges let NaN through.
+  for (const double r : o.rates)
+    if (!std::isfinite(r)) throw std::runtime_error("--rates: every rate must be a number in [0.1, 1000] Hz");
+  for (const double g : o.gaps)
+    if (!std::isfinite(g)) throw std::runtime_error("--gaps: every gap must be a number of seconds >= 0");
+  if (!std::isfinite(o.gap_at_s)) throw std::runtime_error("--gap-at: must be a number of seconds >= 0");
   const RoomMap map = paper_darkroom();
   auto rows = nlohmann::json::array();
   if (!o.json)
