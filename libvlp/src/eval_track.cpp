@@ -16,14 +16,21 @@ std::string_view to_string(TrackPath p) {
   return "unknown";
 }
 
-double track_path_lap_s(TrackPath p) {
-  return p == TrackPath::triangle ? Trajectory::paper_triangle().duration_s() : 20.0;
+namespace {
+
+const Trajectory& paper_triangle() {
+  static const Trajectory triangle = Trajectory::paper_triangle();
+  return triangle;
 }
+
+}  // namespace
+
+double track_path_lap_s(TrackPath p) { return p == TrackPath::triangle ? paper_triangle().duration_s() : 20.0; }
 
 Eigen::Vector2d track_path_position(TrackPath p, double t_s) {
   const double t = std::fmod(t_s, track_path_lap_s(p));
   switch (p) {
-    case TrackPath::triangle: return Trajectory::paper_triangle().at(t);
+    case TrackPath::triangle: return paper_triangle().at(t);
     case TrackPath::smooth_walk: {
       const double w = 2.0 * std::numbers::pi / 20.0;
       return {2.5 + 1.8 * std::sin(w * t), 2.5 + 1.5 * std::sin(2.0 * w * t)};
