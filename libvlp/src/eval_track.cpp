@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "vlp/config_error.hpp"
@@ -94,9 +95,11 @@ TrackStudy run_track_study(const RoomMap& map, const TrackStudyConfig& config, s
       const TrackerOutput o = tracker.step(t, rss);
       ++out.frames;
       if (o.step.status == TrackStatus::reset) ++out.resets;
+      double fix_e = std::numeric_limits<double>::quiet_NaN();  // of an ok fix
       if (o.fix.ok()) {
         const Eigen::Vector2d d = o.fix.position_m.head<2>() - truth;
-        fix_sum += d.norm();
+        fix_e = d.norm();
+        fix_sum += fix_e;
         ++out.fixes_ok;
         fix_inside += inside_95(o.fix.covariance.topLeftCorner<2, 2>(), d);
       }
@@ -107,7 +110,7 @@ TrackStudy run_track_study(const RoomMap& map, const TrackStudyConfig& config, s
       ++out.tracked;
       if (o.fix.ok()) {
         paired_track += e;
-        paired_fix += (o.fix.position_m.head<2>() - truth).norm();
+        paired_fix += fix_e;
         ++paired;
       }
       if (o.step.status == TrackStatus::ok) {
