@@ -21,7 +21,7 @@ if(VLP_SOAK_JQ AND TARGET vlp AND TARGET vlp-mcu-sim)
                    ${CMAKE_CURRENT_BINARY_DIR}/test_soak)
   set_tests_properties(test_soak PROPERTIES
     ENVIRONMENT "CYCLONEDDS_URI=file://${PROJECT_SOURCE_DIR}/tools/cyclonedds-loopback.xml"
-    TIMEOUT 120
+    TIMEOUT 150
     # Eight receivers, the services and the hostile peers: not alongside other stack tests.
     RUN_SERIAL TRUE)
 endif()
