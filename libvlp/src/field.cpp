@@ -21,6 +21,7 @@ struct Tally {
 
   void add(bool positioned, const Eigen::Vector2d& p, const Eigen::Matrix2d& cov, bool ok,
            const Eigen::Vector2d& truth, const RoomMap& map, double ok_error_m) {
+    if (!truth.allFinite()) return;  // a row without ground truth is not scored
     ++rows;
     if (!positioned || !p.allFinite()) return;
     const double e = (p - truth).norm();
@@ -73,7 +74,8 @@ struct RunTallies {
   Tally reference, equal, allan, model, track;
 };
 
-// The rows of the run's first static stretch: the truth within static_tolerance_m of its start.
+// The rows of the run's first static stretch: the truth within static_tolerance_m of its
+// start (none where the first row has no truth; it ends at a row without).
 std::size_t static_row_count(const FieldRun& run, const FieldConfig& c) {
   std::size_t n = 0;
   while (n < run.truth_m.size() && (run.truth_m[n] - run.truth_m.front()).norm() < c.static_tolerance_m) ++n;
@@ -169,7 +171,7 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
           s.carrier = static_cast<int>(j);
           s.heading_rad = heading;
         }
-        survey.push_back(std::move(s));
+        if (runs[j].truth_m[r].allFinite()) survey.push_back(std::move(s));
       }
     }
     if (survey.empty()) {
@@ -207,6 +209,7 @@ FieldStudy run_field_study(const RoomMap& nominal, const std::vector<FieldRun>& 
     for (std::size_t r = 0; r < run.rss.size(); ++r) {
       const Eigen::VectorXd& rss = run.rss[r];
       const Eigen::Vector2d& truth = run.truth_m[r];
+      res.rows_without_truth += !truth.allFinite();
       const Eigen::Vector2d ref = r < run.reference_m.size() ? run.reference_m[r] : Eigen::Vector2d::Constant(std::nan(""));
       t.reference.add(ref.allFinite(), ref, Eigen::Matrix2d::Constant(std::nan("")), false, truth, map, config.ok_error_m);
       if (res.accel) heading += turns[r];

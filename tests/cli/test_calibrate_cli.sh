@@ -263,5 +263,28 @@ check "--accel: every run's tilt from its accelerometer, on a calibrated mountin
   "jq -e 'all(.runs[]; .accel and (.mount_tilt_deg | length) == 2) and ([.runs[] | select(.accel)] | length) == 3' $work/accel.json >/dev/null"
 check "--accel: no position outside the room, one for every row" \
   "jq -e 'all(.runs[]; .track.outside_room == 0 and .track.without_position == 0)' $work/accel.json >/dev/null"
+# A run whose ground truth has a gap (rows 31-40 of the tilted run removed): those rows
+# are tracked as recorded, not dropped (before, they were left out unsaid and the tracker
+# saw a 10 s gap), and the summary scores the 50 rows with truth and says so.
+mkdir "$work/gt-gap"
+for f in "$data"/*; do [[ $(basename "$f") == ground_truth_2022123_171955.txt ]] || ln -s "$(realpath "$f")" "$work/gt-gap/"; done
+awk '/^#/ || !NF { print; next } { if (++n <= 30 || n > 40) print }' "$data/ground_truth_2022123_171955.txt" \
+  >"$work/gt-gap/ground_truth_2022123_171955.txt"
+"$vlp" eval field "$work/gt-gap" --json --rows "$work/gap-rows.csv" >"$work/gap.json" 2>/dev/null
+check "a ground-truth gap: 50 rows scored, 10 without truth counted" \
+  "jq -e '.runs[1].track.rows == 50 and .runs[1].rows_without_truth == 10 and
+          ([.runs[0], .runs[2]] | all(.rows_without_truth == 0))' $work/gap.json >/dev/null"
+check "a ground-truth gap: every row of the run tracked, those without truth too" \
+  "awk -F, '\$1 == \"VLP_2022123_171955.txt\" { n++; if (\$6 + 0 == \$6 && \$6 != \"nan\") pos++; if (\$3 == \"nan\") gap++ }
+            END { exit !(n == 60 && pos == 60 && gap == 10) }' $work/gap-rows.csv"
+"$vlp" eval field "$work/gt-gap" >"$work/gap.txt" 2>/dev/null
+check "a ground-truth gap: the summary says so" \
+  "grep -q '^VLP_2022123_171955.txt .*: 50 rows with ground truth (10 more without: tracked, not scored)' $work/gap.txt"
+mkdir "$work/empty-run"
+for f in "$data"/*; do [[ $(basename "$f") == VLP_2022123_171955.txt ]] || ln -s "$(realpath "$f")" "$work/empty-run/"; done
+printf '# no rows\n' >"$work/empty-run/VLP_2022123_171955.txt"
+if "$vlp" eval field "$work/empty-run" >/dev/null 2>"$work/e6"; then
+  echo "FAIL: a run without rows accepted"; fail=1
+else check "a run without rows refused and named" "grep -q 'VLP_2022123_171955.txt: no rows' $work/e6"; fi
 check "blockage counted against the authors' flags" "jq -e '.runs[0].blockage.flagged == 34' $work/field.json >/dev/null"
 exit $fail

@@ -230,6 +230,7 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
   std::vector<FieldRun> runs;
   for (const auto& vf : vlp_files) {
     const auto rows = read_table(vf);
+    if (rows.empty()) throw std::runtime_error(vf.string() + ": no rows");
     // The truth file that shares the most time stamps with this run.
     std::size_t best = truths.size(), best_common = 0;
     std::vector<std::map<long long, std::size_t>> index(truths.size());
@@ -251,9 +252,8 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
         throw std::runtime_error(vf.string() + ": a row has " + std::to_string(row.size()) + " columns, " +
                                  std::to_string(4 + 2 * n) + " expected (t, x, y, z, RSS and std of " +
                                  std::to_string(n) + " LEDs)");
+      // A row the truth file lacks is kept, its truth NaN: the estimators run through it.
       const auto it = index[best].find(std::llround(row[0]));
-      if (it == index[best].end()) continue;
-      const auto& truth = truths[best][it->second];
       run.t_s.push_back(row[0]);
       Eigen::VectorXd rss(static_cast<Eigen::Index>(n));
       std::vector<bool> flags(n);
@@ -263,7 +263,10 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
       }
       run.rss.push_back(rss);
       run.flagged.push_back(std::move(flags));
-      run.truth_m.emplace_back(truth[1], truth[2]);
+      if (it == index[best].end())
+        run.truth_m.push_back(Eigen::Vector2d::Constant(std::nan("")));
+      else
+        run.truth_m.emplace_back(truths[best][it->second][1], truths[best][it->second][2]);
       run.reference_m.emplace_back(row[1], row[2]);
     }
     run.gyro_turn_rad = gyro_turns(imus, run.t_s);
@@ -422,7 +425,7 @@ int run_field(const FieldOptions& o) {
     nlohmann::json jr = nlohmann::json::array();
     for (const auto& r : st.runs)
       jr.push_back({{"run", r.name}, {"description", r.description}, {"calibrated_on", r.calibrated_on},
-                    {"static_rows", r.static_rows}, {"gyro", r.gyro}, {"accel", r.accel},
+                    {"static_rows", r.static_rows}, {"rows_without_truth", r.rows_without_truth}, {"gyro", r.gyro}, {"accel", r.accel},
                     {"mount_tilt_deg", mount_deg(r)}, {"receiver_order", receiver_order(r)},
                     {"authors", to_json(r.reference, false)}, {"equal", to_json(r.equal)},
                     {"allan", to_json(r.allan)}, {"model_error", to_json(r.model)}, {"track", to_json(r.track)},
@@ -443,7 +446,11 @@ int run_field(const FieldOptions& o) {
               "> 0.5 m from the truth; in_95%%ell: truth inside the 95%% error ellipse of the reported covariance\n");
   for (const auto& r : st.runs) {
     const std::string title = r.name + (r.description.empty() ? "" : " (" + r.description + ")") + ": " +
-                              std::to_string(r.equal.rows) + " rows, " +
+                              std::to_string(r.equal.rows) + " rows" +
+                              (r.rows_without_truth == 0
+                                   ? std::string(", ")
+                                   : " with ground truth (" + std::to_string(r.rows_without_truth) +
+                                         " more without: tracked, not scored), ") +
                               (r.calibrated_on.empty() ? "nominal constants (no other run to calibrate on)"
                                                        : "calibrated on " + r.calibrated_on) +
                               receiver_note(r) + "; Allan sigma from the first " + std::to_string(r.static_rows) +

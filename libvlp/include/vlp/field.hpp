@@ -21,7 +21,9 @@ struct FieldRun {
   std::string description;  // e.g. "receiver tilted about 10 degrees"
   std::vector<double> t_s;
   std::vector<Eigen::VectorXd> rss;          // per row, per map LED (NaN: not seen)
-  std::vector<Eigen::Vector2d> truth_m;      // per row
+  // Per row; NaN where the recording has no ground truth for the row: the estimators
+  // still run through it (a gap in the truth is not a gap in the data), it is not scored.
+  std::vector<Eigen::Vector2d> truth_m;
   std::vector<Eigen::Vector2d> reference_m;  // per row, the recording's own solution (NaN: none)
   // Per row, per map LED: the recording's own blockage flag. Only for scoring: never
   // shown to the estimators.
@@ -88,6 +90,7 @@ struct FieldRunResult {
   Calibration calibration;
   Eigen::VectorXd allan_sigma;     // per LED, NaN where the run gave none
   std::size_t static_rows = 0;     // of the run's first static stretch
+  std::size_t rows_without_truth = 0;  // tracked, not scored (FieldErrors::rows counts the others)
   bool gyro = false;               // the tracker's tilt turned with the run's gyro
   bool accel = false;              // and observed from its accelerometer and the calibrated mounting
   FieldErrors reference;           // the recording's own solution
