@@ -286,5 +286,13 @@ printf '# no rows\n' >"$work/empty-run/VLP_2022123_171955.txt"
 if "$vlp" eval field "$work/empty-run" >/dev/null 2>"$work/e6"; then
   echo "FAIL: a run without rows accepted"; fail=1
 else check "a run without rows refused and named" "grep -q 'VLP_2022123_171955.txt: no rows' $work/e6"; fi
+# A recording cut short mid-line: refused, naming the file and the line.
+mkdir "$work/cut-run"
+for f in "$data"/*; do [[ $(basename "$f") == VLP_2022123_171955.txt ]] || ln -s "$(realpath "$f")" "$work/cut-run/"; done
+head -c -40 "$data/VLP_2022123_171955.txt" >"$work/cut-run/VLP_2022123_171955.txt"
+if "$vlp" eval field "$work/cut-run" >/dev/null 2>"$work/e7"; then
+  echo "FAIL: a run cut mid-line accepted"; fail=1
+else check "a run cut mid-line refused, naming its line" \
+  "grep -q 'VLP_2022123_171955.txt:60: 8 columns, 14 expected' $work/e7"; fi
 check "blockage counted against the authors' flags" "jq -e '.runs[0].blockage.flagged == 34' $work/field.json >/dev/null"
 exit $fail

@@ -66,8 +66,9 @@ gain = 229.1224
 model_error = 0.1
 )";
 
-// Whitespace-separated numbers per line; blank and # lines skipped.
-std::vector<std::vector<double>> read_table(const fs::path& p) {
+// Whitespace-separated numbers per line; blank and # lines skipped. lines: each row's
+// line number in the file.
+std::vector<std::vector<double>> read_table(const fs::path& p, std::vector<int>* lines = nullptr) {
   std::ifstream in(p);
   if (!in) throw std::runtime_error(p.string() + ": cannot open file");
   std::vector<std::vector<double>> rows;
@@ -92,7 +93,9 @@ std::vector<std::vector<double>> read_table(const fs::path& p) {
         throw std::runtime_error(p.string() + ":" + std::to_string(lineno) + ": '" + cell + "' is not a number");
       row.push_back(v);
     }
-    if (!row.empty()) rows.push_back(std::move(row));
+    if (row.empty()) continue;
+    rows.push_back(std::move(row));
+    if (lines) lines->push_back(lineno);
   }
   return rows;
 }
@@ -229,7 +232,8 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
   const std::size_t n = map.leds.size();
   std::vector<FieldRun> runs;
   for (const auto& vf : vlp_files) {
-    const auto rows = read_table(vf);
+    std::vector<int> lines;
+    const auto rows = read_table(vf, &lines);
     if (rows.empty()) throw std::runtime_error(vf.string() + ": no rows");
     // The truth file that shares the most time stamps with this run.
     std::size_t best = truths.size(), best_common = 0;
@@ -247,9 +251,11 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
     run.name = vf.filename().string();
     const auto d = descriptions.find(run.name);
     run.description = d == descriptions.end() ? "" : d->second;
-    for (const auto& row : rows) {
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const auto& row = rows[k];
       if (row.size() < 4 + 2 * n)
-        throw std::runtime_error(vf.string() + ": a row has " + std::to_string(row.size()) + " columns, " +
+        throw std::runtime_error(vf.string() + ":" + std::to_string(lines[k]) + ": " + std::to_string(row.size()) +
+                                 " columns, " +
                                  std::to_string(4 + 2 * n) + " expected (t, x, y, z, RSS and std of " +
                                  std::to_string(n) + " LEDs)");
       // A row the truth file lacks is kept, its truth NaN: the estimators run through it.
