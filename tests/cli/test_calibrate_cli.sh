@@ -43,6 +43,20 @@ grep -v '^#' "$data/field-185802.tsv" | cut -f1-9 >"$work/no-truth.tsv"
 if "$vlp" calibrate --map "$data/room.toml" --out "$work/x.toml" "$work/no-truth.tsv" 2>"$work/e1"; then
   echo "FAIL: survey without truth accepted"; fail=1
 else check "survey without truth refused with a message" "grep -qi 'true_x_m' $work/e1"; fi
+# Rows whose truth cells are empty are left out, and counted in a warning naming the
+# first; with none left the survey is refused and nothing written.
+awk 'BEGIN { FS = OFS = "\t" } /^#/ { print; next } { n++ } n >= 20 && n <= 29 { $15 = ""; $16 = "" } { print }' \
+  "$data/field-185802.tsv" >"$work/gap-survey.tsv"
+"$vlp" calibrate --map "$data/room.toml" --out "$work/gap.toml" --json "$work/gap-survey.tsv" >"$work/gap-cal.json" 2>"$work/gap-cal.err"
+check "survey rows without truth: left out, counted, the first named" \
+  "jq -e '.survey_rows == 52' $work/gap-cal.json >/dev/null &&
+   grep -q 'gap-survey.tsv:27: 10 of 62 rows without true_x_m and true_y_m left out' $work/gap-cal.err"
+awk 'BEGIN { FS = OFS = "\t" } /^#/ { print; next } { n++ } n >= 2 { $15 = ""; $16 = "" } { print }' \
+  "$data/field-185802.tsv" >"$work/empty-truth.tsv"
+if "$vlp" calibrate --map "$data/room.toml" --out "$work/empty-truth.toml" "$work/empty-truth.tsv" >/dev/null 2>"$work/e8"; then
+  echo "FAIL: a survey whose truth cells are all empty accepted"; fail=1
+else check "a survey whose truth cells are all empty refused, nothing written" \
+  "grep -q 'no row with true_x_m and true_y_m' $work/e8 && [[ ! -e $work/empty-truth.toml ]]"; fi
 if "$vlp" calibrate --map "$work/none.toml" --out "$work/x.toml" "$data/field-185802.tsv" 2>"$work/e2"; then
   echo "FAIL: missing map accepted"; fail=1
 else check "missing map named" "grep -q none.toml $work/e2"; fi

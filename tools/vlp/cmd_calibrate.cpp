@@ -51,17 +51,26 @@ int run_calibrate(const CalibrateOptions& o) {
     const auto tx = table.extra_index("true_x_m"), ty = table.extra_index("true_y_m");
     const auto tz = table.extra_index("true_z_m");
     if (!tx || !ty) throw std::runtime_error(path + ": a survey needs true_x_m and true_y_m columns");
+    std::size_t untrue = 0;
+    int first_untrue = 0;
     for (const auto& row : table.rows) {
       SurveyRow s;
       s.position_m = {row.extra[*tx], row.extra[*ty],
                       tz && std::isfinite(row.extra[*tz]) ? row.extra[*tz] : map.receiver.height_m};
-      if (!s.position_m.allFinite()) continue;  // a row without its truth is no survey point
+      if (!s.position_m.allFinite()) {  // a row without its truth is no survey point
+        if (untrue++ == 0) first_untrue = row.line;
+        continue;
+      }
       s.rss = Eigen::Map<const Eigen::VectorXd>(row.rss.data(), static_cast<Eigen::Index>(row.rss.size()));
       s.normal = map.receiver.normal;
       s.recording = static_cast<int>(f);
       survey.push_back(std::move(s));
     }
+    if (untrue > 0)
+      std::cerr << "vlp calibrate: warning: " << path << ":" << first_untrue << ": " << untrue << " of "
+                << table.rows.size() << " rows without true_x_m and true_y_m left out of the survey (the first here)\n";
   }
+  if (survey.empty()) throw std::runtime_error(surveys + ": no row with true_x_m and true_y_m, nothing to calibrate on");
   const Calibration cal = calibrate(map, survey, cfg);
 
   std::vector<std::string> notes;
