@@ -300,6 +300,14 @@ printf '# no rows\n' >"$work/empty-run/VLP_2022123_171955.txt"
 if "$vlp" eval field "$work/empty-run" >/dev/null 2>"$work/e6"; then
   echo "FAIL: a run without rows accepted"; fail=1
 else check "a run without rows refused and named" "grep -q 'VLP_2022123_171955.txt: no rows' $work/e6"; fi
+# A run without a static start has no Allan sigma: the summary says so, and that its
+# Eq. 22 column is then the equal weights' fix (it was "from the first 1 static rows").
+mkdir "$work/no-static"
+for f in "$data"/*; do [[ $(basename "$f") == VLP_2022123_185802.txt ]] || ln -s "$(realpath "$f")" "$work/no-static/"; done
+awk '/^#/ || !NF { print; next } { if (++n > 21) print }' "$data/VLP_2022123_185802.txt" >"$work/no-static/VLP_2022123_185802.txt"
+"$vlp" eval field "$work/no-static" >"$work/no-static.txt" 2>/dev/null
+check "a run without a static start: no Allan sigma, said" \
+  "grep -q '^VLP_2022123_185802.txt .*; no Allan sigma (its static start: 1 row): the Eq. 22 fix is C_R I;' $work/no-static.txt"
 # A recording cut short mid-line: refused, naming the file and the line.
 mkdir "$work/cut-run"
 for f in "$data"/*; do [[ $(basename "$f") == VLP_2022123_171955.txt ]] || ln -s "$(realpath "$f")" "$work/cut-run/"; done

@@ -299,6 +299,22 @@ nlohmann::json receiver_order(const FieldRunResult& r) {
   return {{"value", c.receiver_order}, {"se", c.receiver_order_se}};
 }
 
+// Where the run's Allan sigma came from; without one (a static start too short) the
+// Eq. 22 column is C_R I, the equal weights' fix.
+std::string allan_note(const FieldRunResult& r) {
+  std::size_t measured = 0;
+  for (const double s : r.allan_sigma) measured += usable_sigma(s);
+  const auto plural = [](std::size_t n, const char* what) {
+    return std::to_string(n) + " " + what + (n == 1 ? "" : "s");
+  };
+  if (measured == 0)
+    return "; no Allan sigma (its static start: " + plural(r.static_rows, "row") + "): the Eq. 22 fix is C_R I";
+  std::string note = "; Allan sigma from the first " + plural(r.static_rows, "static row");
+  const auto without = static_cast<std::size_t>(r.allan_sigma.size()) - measured;
+  if (without > 0) note += " (" + plural(without, "LED") + " without: C_R)";
+  return note;
+}
+
 std::string receiver_note(const FieldRunResult& r) {
   const Calibration& c = r.calibration;
   if (!std::isfinite(c.receiver_order)) return "";
@@ -459,8 +475,7 @@ int run_field(const FieldOptions& o) {
                                          " more without: tracked, not scored), ") +
                               (r.calibrated_on.empty() ? "nominal constants (no other run to calibrate on)"
                                                        : "calibrated on " + r.calibrated_on) +
-                              receiver_note(r) + "; Allan sigma from the first " + std::to_string(r.static_rows) +
-                              " static rows" +
+                              receiver_note(r) + allan_note(r) +
                               (r.accel  ? "; tilt from its accelerometer and gyro"
                                : r.gyro ? "; tilt turned with its gyro"
                                         : "");
