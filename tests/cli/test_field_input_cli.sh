@@ -64,6 +64,19 @@ awk -F, -v OFS=, 'NR == 1 { print $0, "sigma_LED1", "sigma_LED3"; next } { print
   "$tmp/grid.csv" >"$tmp/sigma.csv"
 "$vlp" solve --map "$map" --json "$tmp/sigma.csv" >"$tmp/out" 2>"$tmp/err" || fail "sigma columns: $(cat "$tmp/err")"
 [[ $(grep -c '"status":"ok"' "$tmp/out") -eq 25 && ! -s "$tmp/err" ]] || fail "sigma columns: $(head -2 "$tmp/out") $(cat "$tmp/err")"
+# And used: every row giving each LED's sigma is solved and tracked as with --noise giving
+# the same sigmas (they were read, validated and then dropped: the output was that of no
+# sigma at all).
+awk -F, -v OFS=, 'NR == 1 { print $0, "sigma_LED1", "sigma_LED2", "sigma_LED3", "sigma_LED4", "sigma_LED5"; next }
+                  { print $0, 0.0002, 0.0002, 0.0002, 0.0002, 0.0002 }' "$tmp/grid.csv" >"$tmp/allsigma.csv"
+echo '{"LED1": 0.0002, "LED2": 0.0002, "LED3": 0.0002, "LED4": 0.0002, "LED5": 0.0002}' >"$tmp/noise.json"
+for cmd in solve track; do
+  "$vlp" "$cmd" --map "$map" --json "$tmp/allsigma.csv" >"$tmp/row-sigma" 2>/dev/null || fail "row sigma: vlp $cmd failed"
+  "$vlp" "$cmd" --map "$map" --json --noise "$tmp/noise.json" "$tmp/grid.csv" >"$tmp/file-sigma" 2>/dev/null
+  "$vlp" "$cmd" --map "$map" --json "$tmp/grid.csv" >"$tmp/no-sigma" 2>/dev/null
+  cmp -s "$tmp/row-sigma" "$tmp/file-sigma" || fail "row sigma: vlp $cmd differs from --noise with the same sigmas"
+  cmp -s "$tmp/file-sigma" "$tmp/no-sigma" && fail "row sigma: vlp $cmd: --noise changes nothing here, the check proves nothing"
+done
 awk -F, -v OFS=, 'NR == 1 { print $0, "sigma_LED2"; next } { print $0, (NR == 7 ? -0.1 : 0.1) }' "$tmp/grid.csv" >"$tmp/badsigma.csv"
 "$vlp" solve --map "$map" "$tmp/badsigma.csv" >/dev/null 2>"$tmp/err"
 [[ $? -eq 1 ]] || fail "negative sigma accepted"

@@ -40,7 +40,7 @@ int run_solve(const SolveOptions& o) {
   const PositionSolver model_solver(map, model_error_alsq(cfg, map));  // the model error's shared part
   const NoiseModelConfig noise = o.estimator.noise();
   ModelErrorEstimator model_error(map_model_error(map, noise), noise);
-  const Eigen::VectorXd sigma = noise_vector(o.noise_path, map);
+  const Eigen::VectorXd file_sigma = noise_vector(o.noise_path, map);
   const RssTable table = read_rss_csv(o.csv_path, map);
   for (const auto& w : table.warnings) std::cerr << "vlp solve: warning: " << w << "\n";
   const auto truth_x = table.extra_index("true_x_m"), truth_y = table.extra_index("true_y_m");
@@ -48,6 +48,7 @@ int run_solve(const SolveOptions& o) {
   if (!o.json) std::printf("%12s %9s %9s %8s %5s  %s\n", "t", "x_m", "y_m", "hdop", "iter", "status");
   for (const auto& row : table.rows) {
     const Eigen::VectorXd rss = Eigen::Map<const Eigen::VectorXd>(row.rss.data(), row.rss.size());
+    const Eigen::VectorXd sigma = with_row_sigma(file_sigma, row.sigma);
     // R (noise_model.hpp): Eq. 22 as printed, or with the model error, estimated online.
     const bool paper = noise.kind == NoiseModelKind::paper || !model_error.has_scale(sigma);
     const Fix fix = paper ? solver.solve(rss, sigma)

@@ -64,7 +64,8 @@ int run_track(const TrackOptions& o) {
       if (std::isfinite(last_heading)) tracker.turn(std::remainder(h - last_heading, 2.0 * std::numbers::pi));
       last_heading = h;
     }
-    const TrackerOutput out = tracker.step(row.t, rss);
+    const TrackerOutput out =
+        tracker.step(row.t, rss, with_row_sigma({}, row.sigma));  // the tracker holds --noise's own
     const std::string status(to_string(out.step.status));
     if (o.json) {
       nlohmann::json j{{"t", row.t},

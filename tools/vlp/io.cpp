@@ -36,6 +36,25 @@ std::string read_text(const std::string& path) {
   return out;
 }
 
+Eigen::VectorXd with_row_sigma(const Eigen::VectorXd& file_sigma, const std::vector<double>& row_sigma) {
+  bool any = false;
+  for (const double s : row_sigma) any |= std::isfinite(s);
+  if (!any) return file_sigma;
+  Eigen::VectorXd out = file_sigma.size() == static_cast<Eigen::Index>(row_sigma.size())
+                            ? file_sigma
+                            : Eigen::VectorXd::Constant(static_cast<Eigen::Index>(row_sigma.size()), std::nan(""));
+  for (std::size_t i = 0; i < row_sigma.size(); ++i)
+    if (std::isfinite(row_sigma[i])) out[static_cast<Eigen::Index>(i)] = row_sigma[i];
+  // An LED neither gives a sigma takes the row's largest, as the tracker does
+  // (Tracker::white_sigma): C_R beside measured sigmas would weigh it as noise.
+  double largest = 0.0;
+  for (const double v : out)
+    if (std::isfinite(v)) largest = std::max(largest, v);
+  for (double& v : out)
+    if (!std::isfinite(v)) v = largest;
+  return out;
+}
+
 RoomMap load_map(const std::string& path, const MapRules& rules) {
   return parse_map(read_text(path), path, rules);
 }
