@@ -105,6 +105,11 @@ expect_error map_without_out "" '--map: needs --noise-out' --map "$map" "$tmp/rs
 expect_error still_zero "" '--still-s: must be a number > 0' --map "$map" --noise-out "$tmp/x.json" --still-s 0 "$tmp/rss.csv"
 expect_error no_led_enough "" 'no LED has 3 readings in the first 0.5 s' --map "$map" --noise-out "$tmp/x.json" \
   --still-s 0.5 "$tmp/rss.csv"
+# A time that steps back among the still rows is refused, naming the line (rows from
+# before the first counted as still: 20 of a 2 s moving file once).
+printf 't,LED1,LED2,LED3\n2,1,0.5,0.2\n1,2,0.5,0.3\n0,4,0.6,0.2\n' >"$tmp/back.csv"
+expect_error time_back "" 'back.csv:3: the time steps back in the still rows' --map "$map" --noise-out "$tmp/x.json" \
+  --still-s 4 "$tmp/back.csv"
 [[ ! -e $tmp/x.json ]] || fail "a refused run wrote its NOISE.json"
 
 if [[ $failures -ne 0 ]]; then echo "$failures failure(s)"; exit 1; fi

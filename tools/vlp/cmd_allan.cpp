@@ -175,14 +175,21 @@ int run_noise(const AllanOptions& o) {
   const RssTable table = read_rss_csv(o.path, map);
   for (const auto& w : table.warnings) std::cerr << "vlp allan: warning: " << w << "\n";
   if (table.rows.empty()) throw std::runtime_error(o.path + ": no rows");
+  // The still rows: the leading ones within still_s of the first, in time order (Allan
+  // variance pairs successive readings; a time that steps back is refused, not read).
   const double t0 = table.rows.front().t;
-  nlohmann::json noise = nlohmann::json::object(), report = nlohmann::json::array();
   std::size_t rows = 0;
-  for (const auto& row : table.rows) rows += row.t - t0 <= o.still_s;
+  while (rows < table.rows.size() && table.rows[rows].t - t0 <= o.still_s) {
+    if (rows > 0 && table.rows[rows].t < table.rows[rows - 1].t)
+      throw std::runtime_error(o.path + ":" + std::to_string(table.rows[rows].line) +
+                               ": the time steps back in the still rows");
+    ++rows;
+  }
+  nlohmann::json noise = nlohmann::json::object(), report = nlohmann::json::array();
   for (std::size_t i = 0; i < map.leds.size(); ++i) {
     std::vector<double> y;
-    for (const auto& row : table.rows)
-      if (row.t - t0 <= o.still_s && std::isfinite(row.rss[i]) && row.rss[i] > 0.0) y.push_back(row.rss[i]);
+    for (std::size_t r = 0; r < rows; ++r)
+      if (std::isfinite(table.rows[r].rss[i]) && table.rows[r].rss[i] > 0.0) y.push_back(table.rows[r].rss[i]);
     const double sigma = allan_sigma_tau0(y);
     const bool ok = usable_sigma(sigma);
     const std::string& id = map.leds[i].id;
