@@ -316,5 +316,23 @@ if "$vlp" eval field "$work/cut-run" >/dev/null 2>"$work/e7"; then
   echo "FAIL: a run cut mid-line accepted"; fail=1
 else check "a run cut mid-line refused, naming its line" \
   "grep -q 'VLP_2022123_171955.txt:60: 8 columns, 14 expected' $work/e7"; fi
+# A map with fewer LEDs than the run's columns: refused (its LED5 was read as LED1's
+# std, 62 cells flagged as blocked in the run without blockage). A time that is not
+# finite: refused, naming the line.
+mkdir "$work/four-leds" "$work/nan-time"
+for f in "$data"/*; do
+  [[ $(basename "$f") == room.toml ]] || ln -s "$(realpath "$f")" "$work/four-leds/"
+  [[ $(basename "$f") == VLP_2022123_171955.txt ]] || ln -s "$(realpath "$f")" "$work/nan-time/"
+done
+awk '/^\[\[led\]\]/ { n++ } n < 5 { print }' "$data/room.toml" >"$work/four-leds/room.toml"
+if "$vlp" eval field "$work/four-leds" >/dev/null 2>"$work/e9"; then
+  echo "FAIL: a map with fewer LEDs than the run accepted"; fail=1
+else check "a map with fewer LEDs than the run's columns refused" "grep -q '14 columns, 12 expected' $work/e9"; fi
+awk 'BEGIN { OFS = "\t" } !/^#/ && NF { if (++n == 5) $1 = "nan" } { print }' "$data/VLP_2022123_171955.txt" \
+  >"$work/nan-time/VLP_2022123_171955.txt"
+if "$vlp" eval field "$work/nan-time" >/dev/null 2>"$work/e10"; then
+  echo "FAIL: a time that is not finite accepted"; fail=1
+else check "a time that is not finite refused, naming its line" \
+  "grep -q 'VLP_2022123_171955.txt:5: the time is not finite' $work/e10"; fi
 check "blockage counted against the authors' flags" "jq -e '.runs[0].blockage.flagged == 34' $work/field.json >/dev/null"
 exit $fail

@@ -253,11 +253,13 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
     run.description = d == descriptions.end() ? "" : d->second;
     for (std::size_t k = 0; k < rows.size(); ++k) {
       const auto& row = rows[k];
-      if (row.size() < 4 + 2 * n)
+      // Exactly: with more columns, another map's LEDs would be read as these.
+      if (row.size() != 4 + 2 * n)
         throw std::runtime_error(vf.string() + ":" + std::to_string(lines[k]) + ": " + std::to_string(row.size()) +
-                                 " columns, " +
-                                 std::to_string(4 + 2 * n) + " expected (t, x, y, z, RSS and std of " +
-                                 std::to_string(n) + " LEDs)");
+                                 " columns, " + std::to_string(4 + 2 * n) + " expected (t, x, y, z, RSS and std of " +
+                                 std::to_string(n) + " LEDs of the map)");
+      if (!std::isfinite(row[0]))
+        throw std::runtime_error(vf.string() + ":" + std::to_string(lines[k]) + ": the time is not finite");
       // A row the truth file lacks is kept, its truth NaN: the estimators run through it.
       const auto it = index[best].find(std::llround(row[0]));
       run.t_s.push_back(row[0]);
