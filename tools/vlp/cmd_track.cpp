@@ -64,8 +64,9 @@ int run_track(const TrackOptions& o) {
       if (std::isfinite(last_heading)) tracker.turn(std::remainder(h - last_heading, 2.0 * std::numbers::pi));
       last_heading = h;
     }
-    const TrackerOutput out =
-        tracker.step(row.t, rss, with_row_sigma({}, row.sigma));  // the tracker holds --noise's own
+    // The row's sigma_<LED id> (NaN where none): the tracker puts them over --noise's.
+    const Eigen::VectorXd row_sigma = Eigen::Map<const Eigen::VectorXd>(row.sigma.data(), row.sigma.size());
+    const TrackerOutput out = tracker.step(row.t, rss, row_sigma);
     const std::string status(to_string(out.step.status));
     if (o.json) {
       nlohmann::json j{{"t", row.t},

@@ -26,6 +26,11 @@ std::map<std::string, double> load_noise(const std::string& path, const RoomMap&
 // empty, which the solvers read as R = C_R I (Eq. 15).
 Eigen::VectorXd noise_vector(const std::string& path, const RoomMap& map);
 
+// For a fix: the row's sigma_<LED id> columns over the file's sigma (--noise; empty:
+// none), per map LED; an LED neither gives one takes the row's largest, as
+// Tracker::white_sigma does for a track. The file's sigma as it is when the row gives none.
+Eigen::VectorXd with_row_sigma(const Eigen::VectorXd& file_sigma, const std::vector<double>& row_sigma);
+
 // RSS CSV, as README.md ("RSS CSV files") describes it: a header line, then one row per
 // line. The separator is read from the header: comma if it has one, else tab if it has one
 // (empty cells between tabs allowed), else runs of spaces and tabs; empty cells after the
@@ -41,11 +46,6 @@ Eigen::VectorXd noise_vector(const std::string& path, const RoomMap& map);
 // without a column is never seen.
 // Errors name file:line: a malformed number, a row with the wrong number of cells, a
 // repeated column, a non-finite t, a sigma <= 0 or infinite, no header or no LED column.
-// The row's sigma_<LED id> columns over the file's sigma (--noise; empty: none), per map
-// LED; an LED neither gives one takes the row's largest. The file's sigma as it is when
-// the row gives none.
-Eigen::VectorXd with_row_sigma(const Eigen::VectorXd& file_sigma, const std::vector<double>& row_sigma);
-
 struct RssTable {
   std::vector<std::string> led_ids;      // LEDs with an RSS column, in column order
   std::vector<std::string> sigma_ids;    // LEDs with a sigma_<id> column, in column order
