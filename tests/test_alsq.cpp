@@ -182,6 +182,9 @@ TEST(AlsqConfig, RejectsBadValues) {
   expect_rejected(with([](auto& c) { c.max_shadow_sigma_m = -0.1; }), "max_shadow_sigma_m");
   expect_rejected(with([](auto& c) { c.max_shadow_sigma_m = kInf; }), "max_shadow_sigma_m");
   expect_rejected(with([](auto& c) { c.max_shadow_sigma_m = kNaN; }), "max_shadow_sigma_m");
+  expect_rejected(with([](auto& c) { c.outside_room_margin_m = -0.1; }), "outside_room_margin_m");
+  expect_rejected(with([](auto& c) { c.max_wall_allowance_m = -0.1; }), "max_wall_allowance_m");
+  expect_rejected(with([](auto& c) { c.max_wall_allowance_m = kInf; }), "max_wall_allowance_m");
 }
 
 TEST(PositionSolver, RejectsMapWithoutLeds) {
@@ -288,6 +291,35 @@ void expect_exact_everywhere(const vlp::AlsqConfig& c) {
       }
       if (failures > 10) return;
     }
+}
+
+// A receiver outside the walls is never an ok fix, whether R carries a scale (sigma given)
+// or not (C_R I: the a priori covariance then has none, and its sd of tens of metres let
+// fixes at (50, 50) m pass as inside the room).
+TEST(PositionSolver, ReceiverOutsideTheRoomIsNotOkWithOrWithoutSigma) {
+  const vlp::PositionSolver solver(vlp::paper_darkroom());
+  const vlp::RoomMap& map = solver.map();
+  const Eigen::VectorXd sigma = Eigen::VectorXd::Constant(5, 1e-4);
+  std::mt19937_64 rng(7);
+  for (const auto& [x, y] : {std::pair{50.0, 50.0}, {8.0, 2.5}, {6.0, 2.5}, {-3.0, -3.0}, {2.5, 5.6}, {-0.8, 1.0}}) {
+    const Eigen::Vector3d truth = at_receiver(map, x, y);
+    const Eigen::VectorXd z = noiseless(map, truth);
+    Eigen::VectorXd three = z;  // no redundancy: no residual to scale by
+    three[1] = three[3] = kNaN;
+    for (const vlp::Fix& fix : {solver.solve(z), solver.solve(z, sigma), solver.solve(three),
+                                solver.solve(noisy(map, truth, sigma, rng))}) {
+      EXPECT_FALSE(fix.ok()) << "truth (" << x << ", " << y << "): " << vlp::to_string(fix.status) << " "
+                             << fix.message << " at (" << fix.position_m.transpose() << ")";
+      if (fix.status == vlp::FixStatus::outside_room) EXPECT_THAT(fix.message, testing::HasSubstr("outside the room"));
+    }
+  }
+  // Inside, by the walls, C_R I with residuals: still ok and within the noise.
+  for (const auto& [x, y] : {std::pair{0.05, 2.5}, {4.95, 4.95}, {2.5, 0.05}}) {
+    const Eigen::Vector3d truth = at_receiver(map, x, y);
+    const vlp::Fix fix = solver.solve(noisy(map, truth, sigma, rng));
+    EXPECT_TRUE(fix.ok()) << vlp::to_string(fix.status) << " " << fix.message;
+    EXPECT_LT((fix.position_m - truth).head<2>().norm(), 0.05);
+  }
 }
 
 TEST(PositionSolver, NoiselessExactOverWholeRoomAlsq) { expect_exact_everywhere({}); }

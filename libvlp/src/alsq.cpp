@@ -57,6 +57,8 @@ void AlsqConfig::validate() const {
     fail("max_shadow_sigma_m", "must be a finite distance >= 0");
   if (!(outside_room_margin_m >= 0.0) || !std::isfinite(outside_room_margin_m))
     fail("outside_room_margin_m", "must be finite and >= 0");
+  if (!(max_wall_allowance_m >= 0.0) || !std::isfinite(max_wall_allowance_m))
+    fail("max_wall_allowance_m", "must be finite and >= 0");
 }
 
 namespace {
@@ -726,6 +728,8 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   for (const Obs& o : obs) fix.used.push_back(o.index);
   std::sort(fix.used.begin(), fix.used.end());
   finish<D>(problem(obs), fix);
+  // Eq. 25's P before the mixtures below add their spread (in m^2, whatever R's scale).
+  const Eigen::Matrix3d a_priori = fix.covariance;
   // The likelihood ratio w = exp(-dchi2 / 2) of a fit of chi2 against the best's (chi2
   // in units of the variance factor when R = C_R I, estimated from the best's dof).
   const auto likelihood_ratio = [&](double chi2, double best_chi2, std::size_t best_dof) {
@@ -783,13 +787,18 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
     note += "; leaving out any one of " + ids + " passes the residual test: the outlier is not identifiable";
   }
   // Outside the walls by more than the margin plus three of the fix's own standard
-  // deviations along that axis: a fix near a wall may err across it.
+  // deviations along that axis: a fix near a wall may err across it. With R = C_R I
+  // Eq. 25's P is in units of C_R, which has no scale (it gave fixes at (50, 50) m in a
+  // 5 m room sds of tens of metres, and status ok): there it is scaled by the variance
+  // factor chi2 / dof, and without redundancy the margin alone holds.
+  const double p_scale = !scaleless ? 1.0 : dof(obs) > 0 ? fix.chi2 / static_cast<double>(dof(obs)) : 0.0;
+  const Eigen::Matrix3d wall_covariance = fix.covariance + (p_scale - 1.0) * a_priori;
   const Eigen::Vector3d& p = fix.position_m;
   bool outside = !p.head<2>().allFinite();
   for (Eigen::Index k = 0; k < 2 && !outside; ++k) {
     const double beyond = std::max(-p[k], p[k] - map.size_m[k]);
-    const double sd = std::sqrt(std::max(0.0, fix.covariance(k, k)));
-    outside = beyond > c.outside_room_margin_m + 3.0 * (std::isfinite(sd) ? sd : 0.0);
+    const double sd = std::sqrt(std::max(0.0, wall_covariance(k, k)));
+    outside = beyond > c.outside_room_margin_m + std::min(3.0 * (std::isfinite(sd) ? sd : 0.0), c.max_wall_allowance_m);
   }
   // A fix that passes its test may still owe it to a shadow: with the tilt free, five
   // LEDs fitted one or two dimmed lamps 0.5-1.8 m from the truth, with status ok and a

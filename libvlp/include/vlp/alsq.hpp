@@ -106,8 +106,10 @@ struct AlsqConfig {
   // only in part), P is scaled by that factor, so that its ellipse keeps its coverage.
   bool scale_covariance_by_residuals = true;
   // A fix further than this plus 3 of its standard deviations outside the room's walls
-  // is outside_room, not ok.
+  // is outside_room, not ok; of those 3 sd at most max_wall_allowance_m counts (a fix
+  // further out is further than that from any receiver in the room, whatever its sd).
   double outside_room_margin_m = 0.25;
+  double max_wall_allowance_m = 0.5;
   void validate() const;        // throws ConfigError(file "AlsqConfig", key)
 };
 
