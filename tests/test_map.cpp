@@ -317,6 +317,19 @@ TEST(MapErrors, EmptyStrings) {
   expect_error(with_line(18, "id = \"\""), 18, "led[1].id", "must not be empty");
 }
 
+// An id the topics cannot carry, or one that names an RSS CSV column of its own ("t" took
+// the time column's cells as that LED's RSS).
+TEST(MapErrors, LedIdsOutsideTheIdSetOrNamingACsvColumn) {
+  for (const char* id : {"a b", "a,b", "a#b", "a\\tb", "LED\\u00e9", "x/y"})
+    expect_error(with_line(18, std::string("id = \"") + id + "\""), 18, "led[1].id",
+                 "characters of [A-Za-z0-9_.:-], got '");
+  expect_error(with_line(18, "id = \"" + std::string(33, 'L') + "\""), 18, "led[1].id", "1..32 characters");
+  EXPECT_NO_THROW(vlp::parse_map(with_line(18, "id = \"" + std::string(32, 'L') + "\""), kFile));
+  EXPECT_NO_THROW(vlp::parse_map(with_line(18, "id = \"lamp-2.north:3_b\""), kFile));
+  for (const char* id : {"t", "heading_deg", "true_x_m", "true_anything", "sigma_A"})
+    expect_error(with_line(18, std::string("id = \"") + id + "\""), 18, "led[1].id", "an RSS CSV column's name");
+}
+
 TEST(MapErrors, NonFiniteValues) {
   expect_error(with_line(13, "frequency_hz = nan"), 13, "led[0].frequency_hz", "must be finite");
   expect_error(with_line(22, "gain = inf"), 22, "led[1].gain", "must be finite");

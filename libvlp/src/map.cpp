@@ -38,6 +38,21 @@ std::string fmt(double v) {
   return s.str();
 }
 
+// s quoted, its bytes outside printable ASCII as \xNN, at most 40 of them.
+std::string shown(std::string_view s) {
+  std::string out = "'";
+  for (const char c : s.substr(0, 40)) {
+    if (c >= 0x20 && c < 0x7f) {
+      out += c;
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02X", static_cast<unsigned char>(c));
+      out += buf;
+    }
+  }
+  return out + (s.size() > 40 ? "'..." : "'");
+}
+
 // Reads typed values out of the document; every failure names source, line and key.
 class Reader {
  public:
@@ -230,6 +245,17 @@ RoomMap parse_map(std::string_view toml_text, std::string_view source_name,
     Led led;
     led.id = rd.string(t, "id", k + "id");
     const int this_id_line = line_of(*t.get("id"));
+    // As the topics carry it (docs/topics.md) and as an RSS CSV column names it: an id
+    // such as "t", "true_x_m" or "a,b" took another column's cells.
+    if (led.id.size() > kMaxLedIdLength ||
+        led.id.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.:-") !=
+            std::string::npos)
+      rd.fail(this_id_line, k + "id",
+              "LED id must be 1.." + std::to_string(kMaxLedIdLength) + " characters of [A-Za-z0-9_.:-], got " +
+                  shown(led.id));
+    if (led.id == "t" || led.id == "heading_deg" || led.id.rfind("true_", 0) == 0 || led.id.rfind("sigma_", 0) == 0)
+      rd.fail(this_id_line, k + "id",
+              "LED id '" + led.id + "' is an RSS CSV column's name (t, heading_deg, true_*, sigma_*)");
     if (const auto dup = map.find(led.id))
       rd.fail(this_id_line, k + "id",
               "duplicate LED id '" + led.id + "' (first defined at line " +

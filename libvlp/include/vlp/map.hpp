@@ -2,6 +2,7 @@
 // The room map: LEDs (position, modulation frequency, Lambertian order, gain) and the
 // receiver's nominal height and order. Loaded from TOML and validated once.
 #include <Eigen/Core>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -43,6 +44,10 @@ struct RoomMap {
 // What the demodulator can separate, used to reject maps whose LEDs it cannot tell
 // apart: two fundamentals, or a fundamental and another LED's PWM harmonic (folded
 // about the sample rate), closer than min_separation_hz.
+// An LED id: 1..kMaxLedIdLength characters of [A-Za-z0-9_.:-] (the topics' LedId), and
+// none of the RSS CSV's own column names (t, heading_deg, true_*, sigma_*).
+constexpr std::size_t kMaxLedIdLength = 32;
+
 struct MapRules {
   double sample_rate_hz = 33000.0;
   double min_separation_hz = 40.0;
