@@ -202,6 +202,30 @@ TEST(Calibrate, LedNeverSeenIsReportedNotFitted) {
   EXPECT_TRUE(cal.leds[0].fitted);
 }
 
+// A survey whose truth is not where the RSS was read (its z 6.25 m off, as a survey in
+// another frame): a fitted model error of 100 % or more is no calibration. It was
+// written into the map, which then did not read back.
+TEST(Calibrate, ModelErrorOfAHundredPercentOrMoreIsNotACalibration) {
+  Truth t;
+  std::vector<vlp::SurveyRow> rows = survey(t.real, 0.0, 5);
+  for (auto& r : rows) r.position_m.z() = -5.0;
+  const vlp::Calibration cal = vlp::calibrate(t.nominal, rows, {});
+  EXPECT_FALSE(cal.ok) << cal.message;
+  std::size_t refused = 0;
+  for (std::size_t i = 0; i < 5; ++i) {
+    const vlp::LedFit& f = cal.leds[i];
+    if (f.fitted) {
+      EXPECT_LT(f.model_error, 1.0) << f.id;
+    } else {
+      ++refused;
+      EXPECT_NE(f.message.find("the survey does not fit"), std::string::npos) << f.id << ": " << f.message;
+      EXPECT_DOUBLE_EQ(cal.map.leds[i].gain, t.nominal.leds[i].gain) << f.id;  // left as it was
+    }
+  }
+  EXPECT_GT(refused, 0u);
+  EXPECT_NO_THROW(vlp::parse_map(vlp::format_map(cal.map), "calibrated.toml"));
+}
+
 TEST(FormatMap, CalibratedMapReadsBackTheSame) {
   Truth t;
   vlp::CalibrationConfig full;

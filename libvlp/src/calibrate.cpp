@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numeric>
 #include <string>
@@ -569,6 +570,17 @@ Calibration calibrate(const RoomMap& nominal, const std::vector<SurveyRow>& surv
     fit.residual_rms = std::sqrt(r2 / std::max(1.0, kept));
     const double own = components.ok ? components.led[static_cast<Eigen::Index>(i)] : std::nan("");
     fit.model_error = std::isfinite(own) ? own : cv_n[i] > 0.0 ? std::sqrt(cv2[i] / cv_n[i]) : fit.residual_rms;
+    // A relative error of 100 % says the readings are not where the survey's truth puts
+    // them (another frame, a wrong height), and no map can carry it.
+    if (!(fit.model_error < 1.0)) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.3g", fit.model_error);
+      fit.message = std::string("fitted model error ") + buf +
+                    " (relative) is 100 % or more: the survey does not fit this LED's model (its truth in "
+                    "another frame or at another height?)";
+      cal.leds.push_back(fit);
+      continue;
+    }
     fit.fitted = true;
     fit.message = "fitted in " + std::to_string(fit.iterations) + " iterations";
     Led& out = cal.map.leds[i];
