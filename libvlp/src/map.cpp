@@ -38,10 +38,12 @@ std::string fmt(double v) {
   return s.str();
 }
 
-// s quoted, its bytes outside printable ASCII as \xNN, at most 40 of them.
+// s quoted, its bytes outside printable ASCII as \xNN, cut short after 40 characters.
 std::string shown(std::string_view s) {
   std::string out = "'";
-  for (const char c : s.substr(0, 40)) {
+  std::size_t k = 0;
+  for (; k < s.size() && out.size() <= 40; ++k) {
+    const char c = s[k];
     if (c >= 0x20 && c < 0x7f) {
       out += c;
     } else {
@@ -50,7 +52,7 @@ std::string shown(std::string_view s) {
       out += buf;
     }
   }
-  return out + (s.size() > 40 ? "'..." : "'");
+  return out + (k < s.size() ? "...'" : "'");
 }
 
 // Reads typed values out of the document; every failure names source, line and key.
