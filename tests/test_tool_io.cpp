@@ -212,6 +212,7 @@ TEST_F(RssCsv, ErrorsNameFileAndLine) {
   const std::string junk(500, '\x01');
   const std::string what = error("t,A\n0," + junk + "\n", 2);
   EXPECT_LT(what.size(), 200u);
+  EXPECT_THAT(what, HasSubstr("'\\x01\\x01"));  // shown, not sent raw
   EXPECT_THROW(read("# only a comment\n\n"), std::runtime_error);
   EXPECT_THROW(read(""), std::runtime_error);
 }

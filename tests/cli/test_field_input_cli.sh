@@ -48,6 +48,17 @@ same_output "whitespace" "$tmp/grid.txt"
 } >"$tmp/commented.csv"
 same_output "comments, BOM, CRLF" "$tmp/commented.csv"
 
+# CR-only line ends (classic Mac): one header line and no rows, exit 0, until refused.
+tr '\n' '\r' <"$tmp/grid.csv" >"$tmp/cr.csv"
+for cmd in solve track; do
+  if "$vlp" "$cmd" --map "$map" "$tmp/cr.csv" >/dev/null 2>"$tmp/err"; then fail "CR line ends: vlp $cmd accepted"; fi
+  grep -q "cr.csv:1: a carriage return inside a line" "$tmp/err" || fail "CR line ends: vlp $cmd: $(cat "$tmp/err")"
+done
+# 40000 unknown columns are one warning (the repeat check was quadratic: 83 s).
+python3 -c 'import sys; n = 40000; print("t,LED1,LED2,LED3,LED4,LED5," + ",".join("c%d" % i for i in range(n))); print("0,1,1,1,1,1," + ",".join(["0"] * n))' >"$tmp/wide.csv"
+"$vlp" solve --map "$map" "$tmp/wide.csv" >/dev/null 2>"$tmp/err" || fail "40000 columns: $(head -c 300 "$tmp/err")"
+grep -q "ignored 40000 columns" "$tmp/err" || fail "40000 columns: $(head -c 300 "$tmp/err")"
+
 # Unknown columns: ignored, with one warning naming them all, once.
 awk -F, -v OFS=, 'NR == 1 { print $0, "temp_c", "sigma_LED9", "note"; next } { print $0, 21.5, 0.1, "walking" }' \
   "$tmp/grid.csv" >"$tmp/extra.csv"

@@ -91,12 +91,15 @@ echo '{"points": [' >broken.json
 echo '{"no": "points"}' >other.json
 printf '{"x_m": 1, "y_m": 2}\nnot json\n' >bad.jsonl
 printf '{"t": 0, "x_m": 1}\n' >noerr.jsonl
-expect_error "not JSON" "broken.json: not JSON" allan broken.json -o out.svg
+expect_error "not JSON" "broken.json: not valid JSON" allan broken.json -o out.svg
 expect_error "not allan output" "other.json: not the output of .vlp allan --json" allan other.json -o out.svg
 expect_error "missing file" "nothere.json" allan nothere.json -o out.svg
 expect_error "bad extension" "must end in .svg or .png" allan led1.json -o out.pdf
-expect_error "a bad JSON line" "bad.jsonl:2: not JSON" track bad.jsonl -o out.svg
+expect_error "a bad JSON line" "bad.jsonl:2: not valid JSON" track bad.jsonl -o out.svg
 expect_error "no positions" "noerr.jsonl: no positions" track noerr.jsonl -o out.svg
+# A line nested 100000 deep overflowed the stack (the value was copied recursively).
+python3 -c 'print("[" * 100000 + "]" * 100000)' >deep.jsonl
+expect_error "JSON nested too deep" "deep.jsonl:1: not valid JSON: nested deeper than 64" cdf deep.jsonl -o out.svg
 expect_error "no errors" "noerr.jsonl: no errors" cdf noerr.jsonl -o out.svg
 expect_error "truth without a map" "--truth needs --map" track track.jsonl --truth tri.csv -o out.svg
 expect_error "bad grid" "--grid must be 2-200" hdop-map --map "$map" --grid 1 -o out.svg

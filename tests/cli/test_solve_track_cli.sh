@@ -52,6 +52,18 @@ grep -q '"vx_mps"' "$tmp/track" || fail "track output lacks velocity"
 # Bad input.
 printf 't,LED1,LED2,LED3\n0,0.1,abc,0.2\n' >"$tmp/badcell.csv"
 expect_error "bad cell" "badcell.csv:2: 'abc' is not a number" "$vlp" solve --map "$map" "$tmp/badcell.csv"
+# A number a double cannot hold was "not a number"; control bytes are shown, not sent.
+printf 't,LED1,LED2,LED3\n0,0.1,1e400,0.2\n' >"$tmp/huge.csv"
+expect_error "a cell beyond a double" "huge.csv:2: '1e400' is beyond the range of a double" "$vlp" solve --map "$map" "$tmp/huge.csv"
+printf 't,LED1,LED2,LED3\n0,0.1,a\001b,0.2\n' >"$tmp/ctl.csv"
+expect_error "control byte in a cell" "ctl.csv:2: 'a.x01b' is not a number" "$vlp" track --map "$map" "$tmp/ctl.csv"
+# Rows out of time order, or sharing a time: tracked (in time order), and said once each.
+awk -F, -v OFS=, 'NR == 4 { $1 = 0.05 } NR == 6 { $1 = prev } { prev = $1; print }' "$tmp/grid.csv" >"$tmp/order.csv"
+"$vlp" track --map "$map" "$tmp/order.csv" >"$tmp/out" 2>"$tmp/err" || fail "rows out of order: exit $?"
+grep -q "order.csv:4: 1 rows with a time before the previous row's (the first here): tracked in time order" "$tmp/err" \
+  || fail "rows out of order: $(cat "$tmp/err")"
+grep -q "order.csv:6: 1 rows with the time of the row before" "$tmp/err" || fail "rows sharing a time: $(cat "$tmp/err")"
+[[ $(grep -vc '^ *t ' "$tmp/out") -eq $(($(wc -l <"$tmp/grid.csv") - 1)) ]] || fail "rows out of order: not every row tracked"
 printf 't,LED1,LED9,LED1\n' >"$tmp/badcol.csv"
 expect_error "repeated column" "badcol.csv:1: column 'LED1' repeated" "$vlp" solve --map "$map" "$tmp/badcol.csv"
 printf 't,LED1,LED2\n0,0.1\n' >"$tmp/short.csv"
@@ -65,6 +77,16 @@ echo '{"LED1": -1}' >"$tmp/n2.json"
 expect_error "noise negative" "must be finite and > 0" "$vlp" track --map "$map" --noise "$tmp/n2.json" "$tmp/grid.csv"
 echo '{"LED1": ' >"$tmp/n3.json"
 expect_error "noise not json" "not valid JSON" "$vlp" solve --map "$map" --noise "$tmp/n3.json" "$tmp/grid.csv"
+# A number beyond a double (an exception without the file's name), and sigmas the
+# solvers would have left out unsaid (their squares are 0 or inf).
+echo '{"LED1": 1e400}' >"$tmp/n4.json"
+expect_error "noise 1e400" "n4.json: not valid JSON" "$vlp" solve --map "$map" --noise "$tmp/n4.json" "$tmp/grid.csv"
+echo '{"LED1": 5e-324}' >"$tmp/n5.json"
+expect_error "noise 5e-324" "n5.json: 'LED1': sigma .* is beyond what R can hold" \
+  "$vlp" solve --map "$map" --noise "$tmp/n5.json" "$tmp/grid.csv"
+echo '{"LED2": 1e308}' >"$tmp/n6.json"
+expect_error "noise 1e308" "n6.json: 'LED2': sigma .* is beyond what R can hold" \
+  "$vlp" track --map "$map" --noise "$tmp/n6.json" "$tmp/grid.csv"
 # A UTF-8 BOM at the start of the map, the noise JSON and the CSV is read like none;
 # a directory as an input says so (issue 9 point 6).
 { printf '\xEF\xBB\xBF'; cat "$map"; } >"$tmp/bom-map.toml"

@@ -35,14 +35,6 @@ std::string label(const PlotOptions& o, std::size_t i) {
   return std::filesystem::path(o.files[i]).stem().string();
 }
 
-json parse_json(const std::string& text, const std::string& where) {
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw std::runtime_error(where + ": not JSON (" + std::string(e.what()) + ")");
-  }
-}
-
 // One JSON value per non-blank line, with its line number.
 std::vector<std::pair<int, json>> json_lines(const std::string& path) {
   std::istringstream in(read_text(path));

@@ -48,8 +48,22 @@ int run_track(const TrackOptions& o) {
   for (Eigen::Index i = 0; i < sigma.size(); ++i) tracker.set_noise_sigma(static_cast<std::size_t>(i), sigma[i]);
   RssTable table = read_rss_csv(o.csv_path, map);
   for (const auto& w : table.warnings) std::cerr << "vlp track: warning: " << w << "\n";
+  // Rows out of time order are tracked in order, and rows sharing a time step by 0 s:
+  // either way the file is not what a receiver logs, so say where it starts.
+  std::size_t back = 0, same = 0;
+  int first_back = 0, first_same = 0;
+  for (std::size_t k = 1; k < table.rows.size(); ++k)
+    if (table.rows[k].t < table.rows[k - 1].t && back++ == 0) first_back = table.rows[k].line;
   std::stable_sort(table.rows.begin(), table.rows.end(),
                    [](const auto& a, const auto& b) { return a.t < b.t; });
+  for (std::size_t k = 1; k < table.rows.size(); ++k)
+    if (table.rows[k].t == table.rows[k - 1].t && same++ == 0) first_same = table.rows[k].line;
+  if (back > 0)
+    std::cerr << "vlp track: warning: " << o.csv_path << ":" << first_back << ": " << back
+              << " rows with a time before the previous row's (the first here): tracked in time order\n";
+  if (same > 0)
+    std::cerr << "vlp track: warning: " << o.csv_path << ":" << first_same << ": " << same
+              << " rows with the time of the row before (the first here): each is one more update at that time\n";
   const auto truth_x = table.extra_index("true_x_m"), truth_y = table.extra_index("true_y_m");
   // A heading column turns the estimated tilt with the carrier (Tracker::turn).
   const auto heading = table.extra_index("heading_deg");

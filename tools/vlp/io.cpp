@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -11,6 +12,9 @@
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
+#include <unordered_set>
+
+#include "vlp/alsq.hpp"
 
 namespace vlp::tool {
 
@@ -59,13 +63,22 @@ RoomMap load_map(const std::string& path, const MapRules& rules) {
   return parse_map(read_text(path), path, rules);
 }
 
-std::map<std::string, double> load_noise(const std::string& path, const RoomMap& map) {
-  nlohmann::json j;
+nlohmann::json parse_json(const std::string& text, const std::string& where) {
+  const nlohmann::json::parser_callback_t depth_limit = [&](int depth, nlohmann::json::parse_event_t,
+                                                            nlohmann::json&) {
+    if (depth > kMaxJsonDepth)
+      throw std::runtime_error(where + ": not valid JSON: nested deeper than " + std::to_string(kMaxJsonDepth));
+    return true;
+  };
   try {
-    j = nlohmann::json::parse(read_text(path));
-  } catch (const nlohmann::json::parse_error& e) {
-    throw std::runtime_error(path + ": not valid JSON: " + e.what());
+    return nlohmann::json::parse(text, depth_limit);
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for 1e400
+    throw std::runtime_error(where + ": not valid JSON: " + e.what());
   }
+}
+
+std::map<std::string, double> load_noise(const std::string& path, const RoomMap& map) {
+  const nlohmann::json j = parse_json(read_text(path), path);
   if (!j.is_object()) throw std::runtime_error(path + ": expected an object {\"LED id\": sigma}");
   std::map<std::string, double> out;
   for (const auto& [id, value] : j.items()) {
@@ -75,6 +88,10 @@ std::map<std::string, double> load_noise(const std::string& path, const RoomMap&
     const double s = value.get<double>();
     if (!std::isfinite(s) || s <= 0.0)
       throw std::runtime_error(path + ": '" + id + "': sigma must be finite and > 0");
+    // The solvers would leave such a sigma out, unsaid: 1e-200 squared is 0, 1e200 inf.
+    if (!usable_sigma(s))
+      throw std::runtime_error(path + ": '" + id + "': sigma " + value.dump() +
+                               " is beyond what R can hold (its square is not a normal double)");
     out[id] = s;
   }
   return out;
@@ -136,22 +153,37 @@ Separator detect_separator(std::string_view header) {
   return Separator::tab;
 }
 
-// A cell as it appears in a message: quoted, and cut short if it is long (or binary).
+// A cell as it appears in a message: quoted, cut short if it is long, its bytes outside
+// printable ASCII (a CR, a NUL) as \xNN.
 std::string shown(std::string_view s) {
-  constexpr std::size_t kMax = 40;
-  return "'" + std::string(s.substr(0, kMax)) + (s.size() > kMax ? "...'" : "'");
+  constexpr std::size_t kMax = 40;  // characters shown
+  std::string out = "'";
+  std::size_t k = 0;
+  for (; k < s.size() && out.size() <= kMax; ++k) {
+    const char c = s[k];
+    if (c >= 0x20 && c < 0x7f) {
+      out += c;
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02X", static_cast<unsigned char>(c));
+      out += buf;
+    }
+  }
+  return out + (k < s.size() ? "...'" : "'");
 }
 
 // Empty or nan is "not seen" / "not given" (NaN); inf is kept for the caller to judge.
-// False when s is not a number.
-bool parse_cell(std::string_view s, double& v) {
+// std::errc::invalid_argument when s is not a number, result_out_of_range when it is one
+// a double cannot hold (1e-310, 1e400).
+std::errc parse_cell(std::string_view s, double& v) {
   if (s.empty() || s == "nan" || s == "NaN" || s == "NAN") {
     v = std::nan("");
-    return true;
+    return {};
   }
   if (s.size() > 1 && s[0] == '+' && s[1] != '-') s.remove_prefix(1);
   const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  return ec == std::errc() && ptr == s.data() + s.size();
+  if (ptr != s.data() + s.size()) return std::errc::invalid_argument;
+  return ec;
 }
 
 }  // namespace
@@ -167,7 +199,9 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
   const auto fail = [&](const std::string& message) { throw std::runtime_error(where() + ": " + message); };
   const auto cell = [&](std::string_view s) {
     double v = 0.0;
-    if (!parse_cell(s, v)) fail(shown(s) + " is not a number");
+    const std::errc ec = parse_cell(s, v);
+    if (ec == std::errc::result_out_of_range) fail(shown(s) + " is beyond the range of a double");
+    if (ec != std::errc()) fail(shown(s) + " is not a number");
     return v;
   };
 
@@ -194,6 +228,8 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
     } else if (!line.empty() && line.back() == '\r') {
       line.remove_suffix(1);
     }
+    // CR-only line ends read as one header line and no rows, without a word.
+    if (line.find('\r') != std::string_view::npos) fail("a carriage return inside a line: use LF or CRLF line ends");
     if (trim(line).empty()) continue;
 
     if (columns.empty()) {
@@ -206,10 +242,11 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
       columns.resize(cells.size());
       columns[0].kind = Kind::time;
       std::vector<std::string> ignored;
+      // Sets, not a scan of the columns before: a 40000-column header took 83 s.
+      std::unordered_set<std::string_view> used{cells[0]}, ignored_seen;
       for (std::size_t c = 1; c < cells.size(); ++c) {
         const std::string name(cells[c]);
-        for (std::size_t p = 0; p < c; ++p)
-          if (cells[p] == cells[c] && columns[p].kind != Kind::ignored) fail("column '" + name + "' repeated");
+        if (used.count(cells[c])) fail("column '" + name + "' repeated");
         Column& col = columns[c];
         if (auto i = map.find(name)) {
           col = {Kind::rss, *i};
@@ -222,8 +259,9 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
           table.sigma_ids.push_back(name.substr(6));
         } else {
           const std::string label = name.empty() ? "(no name, column " + std::to_string(c + 1) + ")" : name;
-          if (std::find(ignored.begin(), ignored.end(), label) == ignored.end()) ignored.push_back(label);
+          if (name.empty() || ignored_seen.insert(cells[c]).second) ignored.push_back(label);
         }
+        if (col.kind != Kind::ignored) used.insert(cells[c]);
       }
       if (table.led_ids.empty()) {
         std::string ids;

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "vlp/map.hpp"
 
 namespace vlp::tool {
@@ -16,11 +18,17 @@ namespace vlp::tool {
 constexpr std::size_t kMaxInputBytes = std::size_t{1} << 30;
 std::string read_text(const std::string& path);
 
+// JSON text as a value; where: the file (and line) for the message. Anything that is not
+// JSON, a number beyond a double, or nesting deeper than kMaxJsonDepth (copying such a
+// value recursed off the stack) is an error.
+constexpr int kMaxJsonDepth = 64;
+nlohmann::json parse_json(const std::string& text, const std::string& where);
+
 // rules.require_frequency for what simulates modulated light (vlp sim --raw).
 RoomMap load_map(const std::string& path, const MapRules& rules = {});
 
 // NOISE.json: {"LED1": 0.002, ...}, LED id to RSS sigma. Every id must be in the map
-// and every sigma finite and > 0.
+// and every sigma one R can hold (usable_sigma: finite, > 0, its square a normal double).
 std::map<std::string, double> load_noise(const std::string& path, const RoomMap& map);
 // Per map LED sigma from NOISE.json (NaN for LEDs it does not name); empty when path is
 // empty, which the solvers read as R = C_R I (Eq. 15).
