@@ -57,6 +57,14 @@ if "$vlp" calibrate --map "$data/room.toml" --out "$work/empty-truth.toml" "$wor
   echo "FAIL: a survey whose truth cells are all empty accepted"; fail=1
 else check "a survey whose truth cells are all empty refused, nothing written" \
   "grep -q 'no row with true_x_m and true_y_m' $work/e8 && [[ ! -e $work/empty-truth.toml ]]"; fi
+# Truth outside the room (true_z_m -5: a fitted model error of 133 % was then reported as
+# an error of the output map, never written): refused, naming the line.
+awk 'BEGIN { FS = OFS = "\t" } /^#/ { print; next } { n++ } n == 5 { $17 = -5 } { print }' \
+  "$data/field-185802.tsv" >"$work/z-survey.tsv"
+if "$vlp" calibrate --map "$data/room.toml" --out "$work/z.toml" "$work/z-survey.tsv" >/dev/null 2>"$work/e13"; then
+  echo "FAIL: survey truth outside the room accepted"; fail=1
+else check "survey truth outside the room refused, naming its line, nothing written" \
+  "grep -q 'z-survey.tsv:12: truth (.*, -5) m is outside the map' $work/e13 && [[ ! -e $work/z.toml ]]"; fi
 if "$vlp" calibrate --map "$work/none.toml" --out "$work/x.toml" "$data/field-185802.tsv" 2>"$work/e2"; then
   echo "FAIL: missing map accepted"; fail=1
 else check "missing map named" "grep -q none.toml $work/e2"; fi
@@ -334,5 +342,29 @@ if "$vlp" eval field "$work/nan-time" >/dev/null 2>"$work/e10"; then
   echo "FAIL: a time that is not finite accepted"; fail=1
 else check "a time that is not finite refused, naming its line" \
   "grep -q 'VLP_2022123_171955.txt:5: the time is not finite' $work/e10"; fi
+# A time that repeats (or steps back) and an IMU sample that is not finite: refused,
+# naming the line (the rows were tracked as given, and one NaN accelerometer sample
+# changed the --accel results unsaid). A FIFO named README.md is not read (it hung).
+mkdir "$work/same-time" "$work/nan-imu" "$work/fifo-readme"
+for f in "$data"/*; do
+  [[ $(basename "$f") == VLP_2022123_171955.txt ]] || ln -s "$(realpath "$f")" "$work/same-time/"
+  [[ $(basename "$f") == 20221203_171958_imu.txt ]] || ln -s "$(realpath "$f")" "$work/nan-imu/"
+  [[ $(basename "$f") == README.md ]] || ln -s "$(realpath "$f")" "$work/fifo-readme/"
+done
+awk 'BEGIN { OFS = "\t" } !/^#/ && NF { if (++n == 7) $1 = prev; prev = $1 } { print }' \
+  "$data/VLP_2022123_171955.txt" >"$work/same-time/VLP_2022123_171955.txt"
+if "$vlp" eval field "$work/same-time" >/dev/null 2>"$work/e11"; then
+  echo "FAIL: a repeated time accepted"; fail=1
+else check "a repeated time refused, naming its line" \
+  "grep -q 'VLP_2022123_171955.txt:7: time .* does not follow the previous row' $work/e11"; fi
+awk '!/^#/ && NF { if (++n == 100) $2 = "nan" } { print }' "$data/20221203_171958_imu.txt" \
+  >"$work/nan-imu/20221203_171958_imu.txt"
+if "$vlp" eval field "$work/nan-imu" --accel >/dev/null 2>"$work/e12"; then
+  echo "FAIL: an IMU sample that is not finite accepted"; fail=1
+else check "an IMU sample that is not finite refused, naming its line" \
+  "grep -q \"20221203_171958_imu.txt:$(awk '!/^#/ && NF { if (++n == 100) { print NR; exit } }' "$data/20221203_171958_imu.txt"): 'nan' is not a finite number\" $work/e12"; fi
+mkfifo "$work/fifo-readme/README.md"
+check "a FIFO named README.md does not hang vlp eval field" \
+  "timeout 60 $vlp eval field $work/fifo-readme >$work/fifo.txt 2>/dev/null && grep -q '^VLP_2022123_171955.txt' $work/fifo.txt"
 check "blockage counted against the authors' flags" "jq -e '.runs[0].blockage.flagged == 34' $work/field.json >/dev/null"
 exit $fail

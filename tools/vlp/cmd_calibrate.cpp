@@ -16,7 +16,9 @@
 #include "command.hpp"
 #include "estimator_options.hpp"
 #include "io.hpp"
+#include "vlp/alsq.hpp"
 #include "vlp/calibrate.hpp"
+#include "vlp/config_error.hpp"
 
 namespace vlp::tool {
 namespace {
@@ -27,6 +29,12 @@ struct CalibrateOptions {
   int folds = 5;
   bool json = false;
 };
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
 
 std::string percent(double v) {
   char buf[32];
@@ -61,6 +69,15 @@ int run_calibrate(const CalibrateOptions& o) {
         if (untrue++ == 0) first_untrue = row.line;
         continue;
       }
+      // Truth outside the room is in another frame, or wrong: it would fit nonsense.
+      const Eigen::Vector3d& q = s.position_m;
+      const double m = AlsqConfig{}.outside_room_margin_m;
+      if (!(q.x() >= -m && q.y() >= -m && q.x() <= map.size_m.x() + m && q.y() <= map.size_m.y() + m &&
+            q.z() >= 0.0 && q.z() <= map.size_m.z()))
+        throw std::runtime_error(path + ":" + std::to_string(row.line) + ": truth (" + number(q.x()) + ", " +
+                                 number(q.y()) + ", " + number(q.z()) + ") m is outside the map's room (x, y in [0, " +
+                                 number(map.size_m.x()) + "] x [0, " + number(map.size_m.y()) + "] within " +
+                                 number(m) + " m, z in [0, " + number(map.size_m.z()) + "])");
       s.rss = Eigen::Map<const Eigen::VectorXd>(row.rss.data(), static_cast<Eigen::Index>(row.rss.size()));
       s.normal = map.receiver.normal;
       s.recording = static_cast<int>(f);
@@ -106,7 +123,11 @@ int run_calibrate(const CalibrateOptions& o) {
                              std::to_string(survey.size()) + " survey rows), starting from " + o.map_path + ".\n" +
                              cal.message + "." + receiver_note;
   const std::string text = format_map(cal.map, header, notes);
-  parse_map(text, o.out_path);  // what we write must read back
+  try {
+    parse_map(text, o.out_path);  // what we write must read back
+  } catch (const ConfigError& e) {
+    throw std::runtime_error(std::string("the calibrated map would not read back, not written: ") + e.what());
+  }
   {
     std::ofstream out(o.out_path);
     if (!(out << text)) throw std::runtime_error(o.out_path + ": cannot write");

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 
 #include "estimator_options.hpp"
 #include "io.hpp"
@@ -67,13 +69,23 @@ model_error = 0.1
 )";
 
 // Whitespace-separated numbers per line; blank and # lines skipped. lines: each row's
-// line number in the file.
-std::vector<std::vector<double>> read_table(const fs::path& p, std::vector<int>* lines = nullptr) {
+// line number in the file. finite: every cell must be (an IMU or truth file; a VLP
+// row's time is checked by its reader, its RSS may be nan). The first column is time
+// and must increase from row to row: the readers match and integrate by it.
+std::vector<std::vector<double>> read_table(const fs::path& p, bool finite, std::vector<int>* lines = nullptr) {
   std::ifstream in(p);
   if (!in) throw std::runtime_error(p.string() + ": cannot open file");
   std::vector<std::vector<double>> rows;
   std::string line;
   int lineno = 0;
+  const auto fail = [&](const std::string& message) {
+    throw std::runtime_error(p.string() + ":" + std::to_string(lineno) + ": " + message);
+  };
+  const auto cell_text = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.10g", v);
+    return std::string(buf);
+  };
   while (std::getline(in, line)) {
     ++lineno;
     const auto hash = line.find('#');
@@ -82,18 +94,19 @@ std::vector<std::vector<double>> read_table(const fs::path& p, std::vector<int>*
     std::vector<double> row;
     std::string cell;
     while (ss >> cell) {
-      std::size_t used = 0;
+      // from_chars: stod called 1e-310 (a subnormal) "not a number".
+      const std::string_view c = cell.size() > 1 && cell[0] == '+' && cell[1] != '-' ? std::string_view(cell).substr(1)
+                                                                                     : std::string_view(cell);
       double v = 0.0;
-      try {
-        v = std::stod(cell, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != cell.size())
-        throw std::runtime_error(p.string() + ":" + std::to_string(lineno) + ": '" + cell + "' is not a number");
+      const auto [ptr, ec] = std::from_chars(c.data(), c.data() + c.size(), v);
+      if (ptr != c.data() + c.size()) fail("'" + cell + "' is not a number");
+      if (ec == std::errc::result_out_of_range) fail("'" + cell + "' is beyond the range of a double");
+      if (finite && !std::isfinite(v)) fail("'" + cell + "' is not a finite number");
       row.push_back(v);
     }
     if (row.empty()) continue;
+    if (!rows.empty() && std::isfinite(row[0]) && std::isfinite(rows.back()[0]) && !(row[0] > rows.back()[0]))
+      fail("time " + cell_text(row[0]) + " does not follow the previous row's " + cell_text(rows.back()[0]));
     rows.push_back(std::move(row));
     if (lines) lines->push_back(lineno);
   }
@@ -103,6 +116,7 @@ std::vector<std::vector<double>> read_table(const fs::path& p, std::vector<int>*
 // "what" of each run from the README's table rows: | `VLP_x.txt` | ... | what |
 std::map<std::string, std::string> readme_descriptions(const fs::path& dir) {
   std::map<std::string, std::string> out;
+  if (!fs::is_regular_file(dir / "README.md")) return out;  // a FIFO there would hang the read
   std::ifstream in(dir / "README.md");
   std::string line;
   while (std::getline(in, line)) {
@@ -222,18 +236,18 @@ std::vector<FieldRun> read_runs(const fs::path& dir, const RoomMap& map) {
     if (name.size() > 8 && name.compare(name.size() - 8, 8, "_imu.txt") == 0) imu_files.push_back(e.path());
   }
   std::vector<ImuTable> imus;
-  for (const auto& f : imu_files) imus.push_back(read_table(f));
+  for (const auto& f : imu_files) imus.push_back(read_table(f, true));
   const auto configs = read_run_configs(dir);
   std::sort(vlp_files.begin(), vlp_files.end());
   if (vlp_files.empty()) throw std::runtime_error(dir.string() + ": no VLP_*.txt runs");
   std::vector<std::vector<std::vector<double>>> truths;
-  for (const auto& t : truth_files) truths.push_back(read_table(t));
+  for (const auto& t : truth_files) truths.push_back(read_table(t, true));
   const auto descriptions = readme_descriptions(dir);
   const std::size_t n = map.leds.size();
   std::vector<FieldRun> runs;
   for (const auto& vf : vlp_files) {
     std::vector<int> lines;
-    const auto rows = read_table(vf, &lines);
+    const auto rows = read_table(vf, false, &lines);
     if (rows.empty()) throw std::runtime_error(vf.string() + ": no rows");
     // The truth file that shares the most time stamps with this run.
     std::size_t best = truths.size(), best_common = 0;
