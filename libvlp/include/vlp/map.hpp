@@ -41,13 +41,13 @@ struct RoomMap {
   std::optional<std::size_t> find(std::string_view id) const;
 };
 
-// What the demodulator can separate, used to reject maps whose LEDs it cannot tell
-// apart: two fundamentals, or a fundamental and another LED's PWM harmonic (folded
-// about the sample rate), closer than min_separation_hz.
 // An LED id: 1..kMaxLedIdLength characters of [A-Za-z0-9_.:-] (the topics' LedId), and
 // none of the RSS CSV's own column names (t, heading_deg, true_*, sigma_*).
 constexpr std::size_t kMaxLedIdLength = 32;
 
+// What the demodulator can separate, used to reject maps whose LEDs it cannot tell
+// apart: two fundamentals, or a fundamental and another LED's PWM harmonic (folded
+// about the sample rate), closer than min_separation_hz.
 struct MapRules {
   double sample_rate_hz = 33000.0;
   double min_separation_hz = 40.0;
