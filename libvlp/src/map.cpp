@@ -38,23 +38,6 @@ std::string fmt(double v) {
   return s.str();
 }
 
-// s quoted, its bytes outside printable ASCII as \xNN, cut short after 40 characters.
-std::string shown(std::string_view s) {
-  std::string out = "'";
-  std::size_t k = 0;
-  for (; k < s.size() && out.size() <= 40; ++k) {
-    const char c = s[k];
-    if (c >= 0x20 && c < 0x7f) {
-      out += c;
-    } else {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\x%02X", static_cast<unsigned char>(c));
-      out += buf;
-    }
-  }
-  return out + (k < s.size() ? "...'" : "'");
-}
-
 // Reads typed values out of the document; every failure names source, line and key.
 class Reader {
  public:
@@ -254,7 +237,7 @@ RoomMap parse_map(std::string_view toml_text, std::string_view source_name,
             std::string::npos)
       rd.fail(this_id_line, k + "id",
               "LED id must be 1.." + std::to_string(kMaxLedIdLength) + " characters of [A-Za-z0-9_.:-], got " +
-                  shown(led.id));
+                  quoted(led.id));
     if (led.id == "t" || led.id == "heading_deg" || led.id.rfind("true_", 0) == 0 || led.id.rfind("sigma_", 0) == 0)
       rd.fail(this_id_line, k + "id",
               "LED id '" + led.id + "' is an RSS CSV column's name (t, heading_deg, true_*, sigma_*)");

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -153,25 +152,6 @@ Separator detect_separator(std::string_view header) {
   return Separator::tab;
 }
 
-// A cell as it appears in a message: quoted, cut short if it is long, its bytes outside
-// printable ASCII (a CR, a NUL) as \xNN.
-std::string shown(std::string_view s) {
-  constexpr std::size_t kMax = 40;  // characters shown
-  std::string out = "'";
-  std::size_t k = 0;
-  for (; k < s.size() && out.size() <= kMax; ++k) {
-    const char c = s[k];
-    if (c >= 0x20 && c < 0x7f) {
-      out += c;
-    } else {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\x%02X", static_cast<unsigned char>(c));
-      out += buf;
-    }
-  }
-  return out + (k < s.size() ? "...'" : "'");
-}
-
 // Empty or nan is "not seen" / "not given" (NaN); inf is kept for the caller to judge.
 // std::errc::invalid_argument when s is not a number, result_out_of_range when it is one
 // a double cannot hold (1e-310, 1e400).
@@ -200,8 +180,8 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
   const auto cell = [&](std::string_view s) {
     double v = 0.0;
     const std::errc ec = parse_cell(s, v);
-    if (ec == std::errc::result_out_of_range) fail(shown(s) + " is beyond the range of a double");
-    if (ec != std::errc()) fail(shown(s) + " is not a number");
+    if (ec == std::errc::result_out_of_range) fail(quoted(s) + " is beyond the range of a double");
+    if (ec != std::errc()) fail(quoted(s) + " is not a number");
     return v;
   };
 
@@ -237,7 +217,7 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
       split(line, sep, cells);
       while (cells.size() > 1 && cells.back().empty()) cells.pop_back();  // trailing separators
       if (cells[0] != "t")
-        fail("header must start with 't', found " + shown(cells[0]) +
+        fail("header must start with 't', found " + quoted(cells[0]) +
              " (separator: comma, else tab, else spaces, read from this line)");
       columns.resize(cells.size());
       columns[0].kind = Kind::time;
@@ -299,7 +279,7 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
         case Kind::sigma: {
           const double v = cell(cells[c]);
           if (!std::isnan(v) && !(std::isfinite(v) && v > 0.0))
-            fail("'sigma_" + map.leds[col.index].id + "' must be finite and > 0, got " + shown(cells[c]));
+            fail("'sigma_" + map.leds[col.index].id + "' must be finite and > 0, got " + quoted(cells[c]));
           row.sigma[col.index] = v;
           break;
         }

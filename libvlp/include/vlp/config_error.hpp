@@ -1,8 +1,11 @@
 #pragma once
 // Bad configuration is rejected once, at start-up, with a message that names the
 // file, the line and the key. Per-sample problems never throw: they are statuses.
+#include <cstddef>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace vlp {
 
@@ -32,5 +35,23 @@ class ConfigError : public std::runtime_error {
   std::string key_;
   std::string message_;
 };
+
+// A value as a message shows it: quoted, its bytes outside printable ASCII (a CR, a NUL)
+// as \xNN, cut short after max_chars characters.
+inline std::string quoted(std::string_view s, std::size_t max_chars = 40) {
+  std::string out = "'";
+  std::size_t k = 0;
+  for (; k < s.size() && out.size() <= max_chars; ++k) {
+    const char c = s[k];
+    if (c >= 0x20 && c < 0x7f) {
+      out += c;
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02X", static_cast<unsigned char>(c));
+      out += buf;
+    }
+  }
+  return out + (k < s.size() ? "...'" : "'");
+}
 
 }  // namespace vlp
