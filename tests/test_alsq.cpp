@@ -304,7 +304,7 @@ TEST(PositionSolver, ReceiverOutsideTheRoomIsNotOkWithOrWithoutSigma) {
   for (const auto& [x, y] : {std::pair{50.0, 50.0}, {8.0, 2.5}, {6.0, 2.5}, {-3.0, -3.0}, {2.5, 5.6}, {-0.8, 1.0}}) {
     const Eigen::Vector3d truth = at_receiver(map, x, y);
     const Eigen::VectorXd z = noiseless(map, truth);
-    Eigen::VectorXd three = z;  // no redundancy: no residual to scale by
+    Eigen::VectorXd three = z;  // one LED more than the unknowns: one dof to scale by
     three[1] = three[3] = kNaN;
     for (const vlp::Fix& fix : {solver.solve(z), solver.solve(z, sigma), solver.solve(three),
                                 solver.solve(noisy(map, truth, sigma, rng))}) {

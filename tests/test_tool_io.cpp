@@ -188,6 +188,17 @@ TEST_F(RssCsv, InvalidSigmaNamesFileLineAndColumn) {
   EXPECT_THAT(error("t,A,sigma_A\n0,1,-0.1\n", 2), HasSubstr("'sigma_A' must be finite and > 0"));
   EXPECT_THAT(error("t,A,sigma_A\n0,1,inf\n", 2), HasSubstr("'sigma_A' must be finite and > 0, got 'inf'"));
   EXPECT_THAT(error("t,A,sigma_A\n0,1,small\n", 2), HasSubstr("'small' is not a number"));
+  // Finite and > 0, but its square is 0 or inf: the solvers would have dropped it unsaid.
+  EXPECT_THAT(error("t,A,sigma_A\n0,1,1e-200\n", 2), HasSubstr("'sigma_A' '1e-200' is beyond what R can hold"));
+  EXPECT_THAT(error("t,A,sigma_A\n0,1,1e200\n", 2), HasSubstr("'sigma_A' '1e200' is beyond what R can hold"));
+}
+
+TEST_F(RssCsv, CarriageReturnInsideALineIsRefused) {
+  // CR-only line ends, with and without a comment on the header (which cut the rest).
+  EXPECT_THAT(error("t,A\r0,1\r1,2\r", 1), HasSubstr("a carriage return inside a line"));
+  EXPECT_THAT(error("t,A # V\r0,1\r1,2\r", 1), HasSubstr("a carriage return inside a line"));
+  EXPECT_THAT(error("# log\nt,A\n0,1\r1,2\n", 3), HasSubstr("a carriage return inside a line"));
+  EXPECT_EQ(read("t,A # V\r\n0,1\r\n1,2\r\n").rows.size(), 2u);  // CRLF stays fine
 }
 
 TEST_F(RssCsv, TrailingSeparatorsAreNotCells) {

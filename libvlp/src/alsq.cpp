@@ -790,8 +790,8 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   // deviations along that axis: a fix near a wall may err across it. With R = C_R I
   // Eq. 25's P is in units of C_R, which has no scale (it gave fixes at (50, 50) m in a
   // 5 m room sds of tens of metres, and status ok): there it is scaled by the variance
-  // factor chi2 / dof, and without redundancy the margin alone holds.
-  const double p_scale = !scaleless ? 1.0 : dof(obs) > 0 ? fix.chi2 / static_cast<double>(dof(obs)) : 0.0;
+  // factor chi2 / dof (dof >= 1: a fix needs one LED more than its unknowns).
+  const double p_scale = scaleless ? fix.chi2 / static_cast<double>(dof(obs)) : 1.0;
   const Eigen::Matrix3d wall_covariance = fix.covariance + (p_scale - 1.0) * a_priori;
   const Eigen::Vector3d& p = fix.position_m;
   bool outside = !p.head<2>().allFinite();
@@ -882,7 +882,7 @@ Fix solve_dim(const RoomMap& map, const AlsqConfig& c, const std::vector<double>
   if (outside) {
     fix.status = FixStatus::outside_room;
     fix.message = "converged to (" + format_g(p.x()) + ", " + format_g(p.y()) +
-                  ") m, outside the room; the RSS fit no position inside it" + note;
+                  ") m, outside the room by more than its uncertainty allows" + note;
   } else if (inconsistent) {
     fix.status = FixStatus::inconsistent;
     fix.message = "converged with " + std::to_string(obs.size()) + " LEDs" + note;

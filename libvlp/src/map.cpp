@@ -237,7 +237,7 @@ RoomMap parse_map(std::string_view toml_text, std::string_view source_name,
             std::string::npos)
       rd.fail(this_id_line, k + "id",
               "LED id must be 1.." + std::to_string(kMaxLedIdLength) + " characters of [A-Za-z0-9_.:-], got " +
-                  quoted(led.id));
+                  vlp::quoted(led.id));  // qualified: std::quoted would win by ADL
     if (led.id == "t" || led.id == "heading_deg" || led.id.rfind("true_", 0) == 0 || led.id.rfind("sigma_", 0) == 0)
       rd.fail(this_id_line, k + "id",
               "LED id '" + led.id + "' is an RSS CSV column's name (t, heading_deg, true_*, sigma_*)");

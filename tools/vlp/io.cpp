@@ -154,7 +154,7 @@ Separator detect_separator(std::string_view header) {
 
 // Empty or nan is "not seen" / "not given" (NaN); inf is kept for the caller to judge.
 // std::errc::invalid_argument when s is not a number, result_out_of_range when it is one
-// a double cannot hold (1e-310, 1e400).
+// a double cannot hold (1e400; a subnormal such as 1e-310 is read).
 std::errc parse_cell(std::string_view s, double& v) {
   if (s.empty() || s == "nan" || s == "NaN" || s == "NAN") {
     v = std::nan("");
@@ -180,8 +180,8 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
   const auto cell = [&](std::string_view s) {
     double v = 0.0;
     const std::errc ec = parse_cell(s, v);
-    if (ec == std::errc::result_out_of_range) fail(quoted(s) + " is beyond the range of a double");
-    if (ec != std::errc()) fail(quoted(s) + " is not a number");
+    if (ec == std::errc::result_out_of_range) fail(vlp::quoted(s) + " is beyond the range of a double");
+    if (ec != std::errc()) fail(vlp::quoted(s) + " is not a number");
     return v;
   };
 
@@ -201,15 +201,15 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
     std::string_view line = rest.substr(0, nl);
     rest.remove_prefix(nl == std::string_view::npos ? rest.size() : nl + 1);
     ++lineno;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    // CR-only line ends read as one header line and no rows, without a word (checked
+    // before the comment is cut: a header's comment took the whole file with it).
+    if (line.find('\r') != std::string_view::npos) fail("a carriage return inside a line: use LF or CRLF line ends");
     // A comment goes with the blanks before it; a tab at the end of a line is a separator.
     if (const std::size_t hash = line.find('#'); hash != std::string_view::npos) {
       line = line.substr(0, hash);
       while (!line.empty() && is_blank(line.back())) line.remove_suffix(1);
-    } else if (!line.empty() && line.back() == '\r') {
-      line.remove_suffix(1);
     }
-    // CR-only line ends read as one header line and no rows, without a word.
-    if (line.find('\r') != std::string_view::npos) fail("a carriage return inside a line: use LF or CRLF line ends");
     if (trim(line).empty()) continue;
 
     if (columns.empty()) {
@@ -217,7 +217,7 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
       split(line, sep, cells);
       while (cells.size() > 1 && cells.back().empty()) cells.pop_back();  // trailing separators
       if (cells[0] != "t")
-        fail("header must start with 't', found " + quoted(cells[0]) +
+        fail("header must start with 't', found " + vlp::quoted(cells[0]) +
              " (separator: comma, else tab, else spaces, read from this line)");
       columns.resize(cells.size());
       columns[0].kind = Kind::time;
@@ -279,7 +279,11 @@ RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
         case Kind::sigma: {
           const double v = cell(cells[c]);
           if (!std::isnan(v) && !(std::isfinite(v) && v > 0.0))
-            fail("'sigma_" + map.leds[col.index].id + "' must be finite and > 0, got " + quoted(cells[c]));
+            fail("'sigma_" + map.leds[col.index].id + "' must be finite and > 0, got " + vlp::quoted(cells[c]));
+          // The solvers would leave it out, unsaid (as load_noise says of NOISE.json).
+          if (!std::isnan(v) && !usable_sigma(v))
+            fail("'sigma_" + map.leds[col.index].id + "' " + vlp::quoted(cells[c]) +
+                 " is beyond what R can hold (its square is not a normal double)");
           row.sigma[col.index] = v;
           break;
         }
