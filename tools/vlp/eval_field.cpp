@@ -3,7 +3,6 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,7 +13,6 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
-#include <string_view>
 
 #include "estimator_options.hpp"
 #include "io.hpp"
@@ -94,13 +92,11 @@ std::vector<std::vector<double>> read_table(const fs::path& p, bool finite, std:
     std::vector<double> row;
     std::string cell;
     while (ss >> cell) {
-      // from_chars: stod called 1e-310 (a subnormal) "not a number".
-      const std::string_view c = cell.size() > 1 && cell[0] == '+' && cell[1] != '-' ? std::string_view(cell).substr(1)
-                                                                                     : std::string_view(cell);
+      // As the RSS CSV reads a cell (stod called 1e-310, a subnormal, "not a number").
       double v = 0.0;
-      const auto [ptr, ec] = std::from_chars(c.data(), c.data() + c.size(), v);
-      if (ptr != c.data() + c.size()) fail("'" + cell + "' is not a number");
+      const std::errc ec = parse_number(cell, v);
       if (ec == std::errc::result_out_of_range) fail("'" + cell + "' is beyond the range of a double");
+      if (ec != std::errc()) fail("'" + cell + "' is not a number");
       if (finite && !std::isfinite(v)) fail("'" + cell + "' is not a finite number");
       row.push_back(v);
     }

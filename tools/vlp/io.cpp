@@ -153,20 +153,22 @@ Separator detect_separator(std::string_view header) {
 }
 
 // Empty or nan is "not seen" / "not given" (NaN); inf is kept for the caller to judge.
-// std::errc::invalid_argument when s is not a number, result_out_of_range when it is one
-// a double cannot hold (1e400; a subnormal such as 1e-310 is read).
 std::errc parse_cell(std::string_view s, double& v) {
   if (s.empty() || s == "nan" || s == "NaN" || s == "NAN") {
     v = std::nan("");
     return {};
   }
+  return parse_number(s, v);
+}
+
+}  // namespace
+
+std::errc parse_number(std::string_view s, double& v) {
   if (s.size() > 1 && s[0] == '+' && s[1] != '-') s.remove_prefix(1);
   const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
   if (ptr != s.data() + s.size()) return std::errc::invalid_argument;
   return ec;
 }
-
-}  // namespace
 
 RssTable read_rss_csv(const std::string& path, const RoomMap& map) {
   const std::string text = read_text(path);

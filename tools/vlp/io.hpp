@@ -5,6 +5,8 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <system_error>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
@@ -23,6 +25,11 @@ std::string read_text(const std::string& path);
 // value recursed off the stack) is an error.
 constexpr int kMaxJsonDepth = 64;
 nlohmann::json parse_json(const std::string& text, const std::string& where);
+
+// The whole of s as a number (from_chars syntax, optional leading '+'):
+// std::errc::invalid_argument when it is not one, result_out_of_range when it is one a
+// double cannot hold (1e400; a subnormal such as 1e-310 is read).
+std::errc parse_number(std::string_view s, double& v);
 
 // rules.require_frequency for what simulates modulated light (vlp sim --raw).
 RoomMap load_map(const std::string& path, const MapRules& rules = {});
